@@ -1,0 +1,106 @@
+"""``python -m deploy``: the launch harness.
+
+    python -m deploy run table1                      # the paper's Table I, all three processes
+    python -m deploy run u_trap --no-workcell --planner fuzzy --out runs/u
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+
+from deploy.harness import RunOptions, run
+from deploy.plot import draw_map, read_trajectory
+from deploy.summary import build_summary, format_summary
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv
+from protocol.session import install_stop_signals
+from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
+from world_sim.scenario import ScenarioError, list_scenarios, load_scenario
+
+log = logging.getLogger("deploy")
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def _horizon(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m deploy", description="Launch and run the shared-control system.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run one scenario through world_sim, robot_agent(s) and workcell_server")
+    r.add_argument("scenario", help=f"shipped scenario ({', '.join(list_scenarios())}) or a YAML path")
+    r.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    r.add_argument("--speed", type=_positive, default=1.0, help="real-time factor (realtime mode)")
+    r.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
+    r.add_argument("--no-workcell", action="store_true", help="run without the workcell computer")
+    r.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")
+    r.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
+    r.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
+    r.add_argument("--cell", default="cell1", help="workcell name used in every key")
+    r.add_argument("--no-map", action="store_true", help="skip drawing map.png")
+    r.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
+    add_link_args(r)
+    return p
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"deploy: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
+    wc_argv = [] if args.horizon is None else ["--horizon", str(args.horizon)]
+    opts = RunOptions(scenario=scenario, scenario_arg=scenario_arg, out=out, mode=args.mode, speed=args.speed,
+                      planner=args.planner, workcell=not args.no_workcell, seed=args.seed,
+                      link_argv=link_argv(args), workcell_argv=wc_argv, cell=args.cell, quiet=args.quiet)
+    stop = threading.Event()
+    install_stop_signals(stop)
+    result = run(opts, stop)
+    options = {"seed": args.seed if args.seed is not None else scenario.seed, "mode": args.mode,
+               "planner": args.planner, "workcell": not args.no_workcell, "latency_ms": args.latency_ms,
+               "jitter_ms": args.jitter_ms, "loss": args.loss, "horizon": args.horizon}
+    summary = build_summary(out, scenario, result.processes, result.wall_time_s, result.failure, options)
+    summary["ready_s"] = result.ready_s
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if not args.no_map and (out / "trajectory.csv").exists():
+        draw_map(scenario, read_trajectory(out / "trajectory.csv"), out / "map.png",
+                 collisions=summary["collisions"], episodes=summary.get("intervention_episodes") or [])
+    print(format_summary(summary))
+    print(f"  results in {out}/ (summary.json, trajectory.csv{', map.png' if not args.no_map else ''}, logs/)")
+    if result.failure == "interrupted":
+        return 130
+    return result.exit_code if result.failure is None else EXIT_FAILED
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s deploy[%(process)d] %(levelname)s: %(message)s")
+    args = build_parser().parse_args(argv)
+    if args.quiet:
+        logging.getLogger().setLevel(logging.WARNING)
+    if args.command == "run":
+        return cmd_run(args)
+    return EXIT_USAGE

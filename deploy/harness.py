@@ -1,0 +1,186 @@
+"""Launch one run: the hub session, world_sim, one robot_agent per robot and workcell_server as
+separate OS processes over Zenoh on a free loopback port; readiness by liveliness tokens.
+
+The harness opens the hub (a Zenoh router listening on ``tcp/127.0.0.1:<free port>``) before any
+child starts, so children connect at once; it watches every child's liveliness token, reports
+readiness, waits for the world to finish and stops every child, also on Ctrl-C or when a child
+dies (naming it, with the tail of its log).
+
+    result = run(RunOptions(scenario="table1", out=Path("runs/t1")))
+    result.exit_code, result.summary["outcome"]
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import socket
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from deploy.procs import ProcessGroup
+from protocol import keys
+from protocol.cli import EXIT_FAILED
+from protocol.keys import parse_key
+from world_sim.scenario import Scenario
+
+log = logging.getLogger("deploy")
+READY_TIMEOUT_S = 60.0  # [s] children must be up by then
+FINISH_GRACE_S = 10.0  # [s] a child that ended cleanly must see the world end within this
+POLL_S = 0.05  # [s] how often child exit codes are checked while waiting on events
+
+
+@dataclass
+class RunOptions:
+    scenario: Scenario
+    scenario_arg: str  # what children load: a shipped name or a path
+    out: Path
+    mode: str = "lockstep"
+    speed: float = 1.0
+    planner: str = "fuzzy"
+    workcell: bool = True
+    seed: int | None = None
+    link_argv: list[str] = field(default_factory=list)
+    workcell_argv: list[str] = field(default_factory=list)
+    cell: str = "cell1"
+    quiet: bool = False
+
+
+@dataclass
+class RunResult:
+    exit_code: int
+    failure: str | None
+    processes: list[dict[str, Any]]
+    wall_time_s: float
+    ready_s: float | None
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def hub_config(endpoint: str) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"router"')
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    return conf
+
+
+def open_hub() -> tuple[zenoh.Session, str]:
+    """Open the hub on a free port (a few tries, in case another process takes the port first)."""
+    last: Exception | None = None
+    for _ in range(5):
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        try:
+            return zenoh.open(hub_config(endpoint)), endpoint
+        except Exception as exc:  # zenoh.ZError when the port was taken meanwhile
+            last = exc
+    raise RuntimeError(f"could not open the Zenoh hub on a free loopback port: {last}")
+
+
+def child_plan(opts: RunOptions, endpoint: str) -> list[tuple[str, str, list[str], tuple[str, str]]]:
+    """(name, module, argv, liveliness (role, id)) of every child of the run."""
+    common = ["--connect", endpoint, "--zenoh-mode", "client", "--cell", opts.cell, "--mode", opts.mode]
+    seed = [] if opts.seed is None else ["--seed", str(opts.seed)]
+    out = ["--out", str(opts.out)]
+    plan = []
+    world = [opts.scenario_arg, *common, *seed, *out, "--speed", repr(opts.speed)]
+    if not opts.workcell:
+        world.append("--no-workcell")
+    plan.append(("world_sim", "world_sim", world, ("world", "world")))
+    for r in opts.scenario.robots:
+        argv = [opts.scenario_arg, "--robot", r.id, "--planner", opts.planner, *common, *seed, *out, *opts.link_argv]
+        plan.append((f"robot_agent.{r.id}", "robot_agent", argv, ("agent", r.id)))
+    if opts.workcell:
+        wc_seed = ["--seed", str(opts.seed if opts.seed is not None else opts.scenario.seed)]
+        argv = [*common, *wc_seed, *out, *opts.link_argv, *opts.workcell_argv]
+        plan.append(("workcell_server", "workcell_server", argv, ("workcell", "workcell")))
+    return plan
+
+
+def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
+    """Run one scenario through all processes; never leaves a child behind."""
+    stop = stop or threading.Event()
+    opts.out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    events: queue.SimpleQueue[tuple[str, str, bool]] = queue.SimpleQueue()
+    hub, endpoint = open_hub()
+    failure: str | None = None
+    ready_s: float | None = None
+    exit_code = EXIT_FAILED
+    try:
+        def on_alive(sample: zenoh.Sample) -> None:
+            try:
+                pk = parse_key(str(sample.key_expr))
+            except ValueError:
+                return
+            events.put((pk.role, pk.entity, sample.kind == zenoh.SampleKind.PUT))
+
+        alive_sub = hub.liveliness().declare_subscriber(keys.alive_pattern(opts.cell), on_alive, history=True)
+        with ProcessGroup(opts.out / "logs") as group:
+            plan = child_plan(opts, endpoint)
+            names = {who: name for name, _, _, who in plan}
+            for name, module, argv, _ in plan:
+                group.start(name, module, argv)
+            world = group.children[0]
+            up: set[tuple[str, str]] = set()
+            clean_exit_at: float | None = None
+            while True:
+                if stop.is_set():
+                    failure = "interrupted"
+                    break
+                try:
+                    role, entity, present = events.get(timeout=POLL_S)
+                    who = (role, entity)
+                    if who in names:
+                        if present:
+                            up.add(who)
+                            if ready_s is None and len(up) == len(names):
+                                ready_s = time.monotonic() - t0
+                                if not opts.quiet:
+                                    log.info("all %d processes ready after %.2f s", len(names), ready_s)
+                        elif who in up and names[who] != "world_sim" and world.popen.poll() is None:
+                            up.discard(who)
+                except queue.Empty:
+                    pass
+                if world.popen.poll() is not None:
+                    code = world.popen.returncode
+                    if code in (0, 3, 4):
+                        exit_code = code
+                    else:
+                        failure = f"world_sim exited with code {code}:\n{world.tail()}"
+                    break
+                # a child that ended cleanly saw the final tick; the world is about to exit too
+                ended = [c for c in group.exited() if c is not world]
+                dead = [c for c in ended if c.popen.returncode != 0]
+                if ended and not dead:
+                    clean_exit_at = clean_exit_at or time.monotonic()
+                    if time.monotonic() - clean_exit_at > FINISH_GRACE_S:
+                        dead = ended
+                if dead:
+                    c = dead[0]
+                    failure = f"{c.name} (pid {c.pid}) died with exit code {c.popen.returncode}:\n{c.tail()}"
+                    break
+                if ready_s is None and time.monotonic() - t0 > READY_TIMEOUT_S:
+                    missing = [names[w] for w in names if w not in up]
+                    failure = f"not ready after {READY_TIMEOUT_S:.0f} s: {', '.join(missing)}"
+                    break
+            group.stop([c for c in group.children if c is not world])
+            group.stop([world])
+            processes = [{"name": c.name, "pid": c.pid, "exit_code": c.popen.returncode} for c in group.children]
+        alive_sub.undeclare()
+    finally:
+        hub.close()
+    if failure is not None:
+        exit_code = EXIT_FAILED
+    return RunResult(exit_code, failure, processes, time.monotonic() - t0, ready_s)

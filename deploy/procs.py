@@ -1,0 +1,91 @@
+"""Child-process management for the harness: start ``python -m <pkg>`` children, watch them, and
+make sure every one of them is gone at the end, whatever happened.
+
+    with ProcessGroup(log_dir) as group:
+        group.start("world_sim", ["table1", "--connect", ep]); ...
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+TERM_GRACE_S = 5.0  # [s] from SIGTERM to SIGKILL
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:  # runs in the child between fork and exec (Linux only)
+    with contextlib.suppress(OSError):
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+@dataclass
+class Child:
+    name: str
+    popen: subprocess.Popen
+    log_path: Path
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def tail(self, lines: int = 15) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace").splitlines()
+        except OSError:
+            return "(no log)"
+        return "\n".join(text[-lines:])
+
+
+class ProcessGroup:
+    """The children of one run; ``stop_all`` (also on ``__exit__``) leaves none behind."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.children: list[Child] = []
+
+    def __enter__(self) -> ProcessGroup:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop_all()
+
+    def start(self, name: str, module: str, argv: list[str]) -> Child:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        log_path = self.log_dir / f"{name}.log"
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        with open(log_path, "wb") as log_file:
+            popen = subprocess.Popen(
+                [sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
+                stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            )
+        child = Child(name, popen, log_path)
+        self.children.append(child)
+        return child
+
+    def exited(self) -> list[Child]:
+        return [c for c in self.children if c.popen.poll() is not None]
+
+    def stop(self, children: list[Child], grace_s: float = TERM_GRACE_S) -> None:
+        alive = [c for c in children if c.popen.poll() is None]
+        for c in alive:
+            with contextlib.suppress(ProcessLookupError):
+                c.popen.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + grace_s
+        for c in alive:
+            try:
+                c.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.popen.kill()
+                c.popen.wait()
+
+    def stop_all(self) -> None:
+        self.stop(self.children)

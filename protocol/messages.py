@@ -1,0 +1,169 @@
+"""Typed messages of the shared-control bus: one frozen pydantic model per message type.
+
+Every message carries the same header (schema version, type tag, sender id, per-sender sequence
+number, sim time stamp [s], wall time stamp [s since the epoch]). Quantities are SI: metres,
+seconds, radians, angles CCW from +x. The ``type`` field is the discriminator the codec uses.
+
+    msg = RobotState(sender="world", seq=1, t_sim=0.1, robot_id="amr1", tick=1, x=3.0, y=0.13,
+                     theta=1.5708, v=0.3, omega=0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+SCHEMA_VERSION = 1  # bump when a field changes meaning; decoders refuse newer versions
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+NonNegFinite = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Ident = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+
+
+def _not_nan(value: float) -> float:
+    if math.isnan(value):
+        raise ValueError("must not be NaN")
+    return value
+
+
+# A collision index [s]: +inf is meaningful (receding pair), NaN is not.
+CollisionIndex = Annotated[float, AfterValidator(_not_nan)]
+Point = tuple[Finite, Finite]
+
+
+class Header(BaseModel):
+    """Fields common to every message."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    schema_version: Annotated[int, Field(ge=1)] = SCHEMA_VERSION
+    sender: Ident
+    seq: Annotated[int, Field(ge=0)] = 0
+    t_sim: NonNegFinite = 0.0  # [s] sim time the content refers to
+    t_wall: Finite = 0.0  # [s] wall clock (time.time()) when it was sent
+
+
+class Tick(Header):
+    """World -> all: a world tick is complete; its states, scans and tracks went out before it."""
+
+    type: Literal["tick"] = "tick"
+    tick: Annotated[int, Field(ge=0)]
+    dt_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    robots: tuple[Ident, ...] = ()
+    obstacles: tuple[Ident, ...] = ()
+    workcell: bool = True  # whether the world waits for the workcell's TickDone (lockstep)
+    final: bool = False  # the run is over; no more ticks follow
+
+
+class RobotState(Header):
+    """World -> agent (onboard): the robot's odometry."""
+
+    type: Literal["robot_state"] = "robot_state"
+    robot_id: Ident
+    tick: Annotated[int, Field(ge=0)]
+    x: Finite  # [m]
+    y: Finite  # [m]
+    theta: Finite  # [rad]
+    v: Finite  # [m/s]
+    omega: Finite  # [rad/s]
+    status: Literal["running", "reached", "collision", "timeout"] = "running"
+
+
+class SonarScan(Header):
+    """World -> agent (onboard): one range per sensor, sensor 0 forward, CCW."""
+
+    type: Literal["sonar_scan"] = "sonar_scan"
+    robot_id: Ident
+    tick: Annotated[int, Field(ge=0)]
+    ranges: Annotated[tuple[NonNegFinite, ...], Field(min_length=1, max_length=256)]  # [m]
+
+
+class VelocityCommand(Header):
+    """Agent -> world: the paper's jog mode, a forward speed with a turn rate on top."""
+
+    type: Literal["velocity_command"] = "velocity_command"
+    robot_id: Ident
+    tick: Annotated[int, Field(ge=0)]  # the world tick this command answers
+    v: Finite  # [m/s]
+    omega: Finite  # [rad/s]
+    subgoal: Point | None = None  # [m] the workcell subgoal applied this tick, if any
+    planner: str = ""
+    pattern: int | None = None  # SOM pattern the fuzzy planner classified, if any
+
+
+class RobotReport(Header):
+    """Agent -> workcell over the wireless link: pose, velocity, goal, mode and limits."""
+
+    type: Literal["robot_report"] = "robot_report"
+    robot_id: Ident
+    tick: Annotated[int, Field(ge=0)]
+    x: Finite
+    y: Finite
+    theta: Finite
+    v: Finite
+    omega: Finite
+    goal: Point
+    mode: Literal["goal", "subgoal", "stopped", "done"] = "goal"
+    max_speed: NonNegFinite  # [m/s]
+    max_turn_rate: NonNegFinite  # [rad/s]
+    max_accel: NonNegFinite | None = None  # [m/s^2], None = unlimited
+    radius: NonNegFinite  # [m]
+
+
+class ObstacleTrack(Header):
+    """World -> workcell: a moving obstacle whose path the workcell knows."""
+
+    type: Literal["obstacle_track"] = "obstacle_track"
+    obstacle_id: Ident
+    tick: Annotated[int, Field(ge=0)]
+    x: Finite
+    y: Finite
+    vx: Finite  # [m/s]
+    vy: Finite  # [m/s]
+    radius: NonNegFinite  # [m]
+
+
+class Subgoal(Header):
+    """Workcell -> agent over the wireless link: steer for this virtual subgoal until valid_until."""
+
+    type: Literal["subgoal"] = "subgoal"
+    robot_id: Ident
+    x: Finite  # [m]
+    y: Finite  # [m]
+    advised_speed: NonNegFinite  # [m/s]
+    valid_until: NonNegFinite  # [s] sim time
+    target_id: Ident | None = None  # obstacle with the smallest collision index
+    c_min: CollisionIndex = math.inf  # [s]
+    indices: dict[Ident, CollisionIndex] = Field(default_factory=dict)  # C_j(t) [s] per obstacle
+
+
+class TickDone(Header):
+    """Workcell -> world (lockstep): the workcell has finished its work for this tick."""
+
+    type: Literal["tick_done"] = "tick_done"
+    tick: Annotated[int, Field(ge=0)]
+
+
+class Heartbeat(Header):
+    """Any process -> all: alive, with a one-word status."""
+
+    type: Literal["heartbeat"] = "heartbeat"
+    role: Literal["world", "agent", "workcell", "harness"]
+    status: str = "ok"
+
+
+Message = Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTrack | Subgoal | TickDone | Heartbeat
+MESSAGE_TYPES: tuple[type[Header], ...] = (
+    Tick,
+    RobotState,
+    SonarScan,
+    VelocityCommand,
+    RobotReport,
+    ObstacleTrack,
+    Subgoal,
+    TickDone,
+    Heartbeat,
+)

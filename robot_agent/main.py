@@ -1,0 +1,114 @@
+"""Entry point of the robot agent process.
+
+    python -m robot_agent table1 --robot amr1 --connect tcp/127.0.0.1:7447 --planner fuzzy
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import threading
+from pathlib import Path
+
+from protocol import keys
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
+from protocol.link import derive_seed
+from protocol.runtime import run_node
+from protocol.session import (
+    add_transport_args,
+    install_stop_signals,
+    make_config,
+    open_session,
+    setup_logging,
+)
+from robot_agent.node import AgentConfig, AgentNode, RobotLimits
+from robot_agent.planners import DEFAULT_PLANNER, PLANNERS, make_planner
+from world_sim.scenario import Scenario, ScenarioError, load_scenario
+
+log = logging.getLogger("robot_agent")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m robot_agent", description="Onboard computer of one AMR.")
+    p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
+    p.add_argument("--robot", help="robot id in the scenario (default: the first robot)")
+    p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--seed", type=int, default=None, help="link seed (default: the scenario's seed)")
+    p.add_argument("--workcell-id", default="workcell", help="sender id whose subgoals are accepted")
+    p.add_argument("--out", type=Path, help="write agent-<id>.json (link and subgoal counters) here on exit")
+    p.add_argument("-v", "--verbose", action="store_true")
+    add_link_args(p)
+    add_transport_args(p)
+    return p
+
+
+def scenario_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
+    """Bounding box [m] of everything in the scenario: walls, robot starts and goals, obstacles."""
+    pts: list[tuple[float, float]] = []
+    for wall in scenario.walls:
+        pts.extend(wall)
+    for r in scenario.robots:
+        pts += [tuple(r.start), tuple(r.goal)]
+    for o in scenario.obstacles:
+        if o.start is not None:
+            pts.append(tuple(o.start))
+        if o.waypoints is not None:
+            pts.extend(o.waypoints)
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    return (min(xs), min(ys), max(xs), max(ys))
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        print(f"robot_agent: {exc}")
+        return EXIT_USAGE
+    robots = {r.id: r for r in scenario.robots}
+    robot_id = args.robot or scenario.robots[0].id
+    if robot_id not in robots:
+        print(f"robot_agent: --robot {robot_id!r}: not in scenario {scenario.name} (robots: {', '.join(robots)})")
+        return EXIT_USAGE
+    spec = robots[robot_id]
+    setup_logging(f"robot_agent.{robot_id}", args.verbose)
+    try:
+        planner = make_planner(args.planner, sonar_count=scenario.sonar.count)
+        conf = make_config(args)
+    except ValueError as exc:
+        print(f"robot_agent: {exc}")
+        return EXIT_USAGE
+    seed = scenario.seed if args.seed is None else args.seed
+    limits = RobotLimits(id=spec.id, goal=tuple(spec.goal), max_speed_mps=spec.max_speed_mps,
+                         max_turn_rate_radps=spec.max_turn_rate_radps, max_accel_mps2=spec.max_accel_mps2,
+                         radius_m=spec.radius_m)
+    config = AgentConfig(cell=args.cell, robot=limits, mode=args.mode,
+                         downlink=link_from_args(args, derive_seed(seed, "link")),
+                         workcell_id=args.workcell_id, bounds=scenario_bounds(scenario))
+    node = AgentNode(config, planner)
+    stop = threading.Event()
+    install_stop_signals(stop)
+    try:
+        with open_session(conf, "robot_agent") as session:
+            log.info("robot %s up (planner %s, %s)", robot_id, planner.name, args.mode)
+            transport = run_node(session, node, node.patterns(), stop,
+                                 keys.alive_key(args.cell, "agent", robot_id))
+    except ValueError as exc:
+        log.error("%s", exc)
+        return EXIT_FAILED
+    stats = {**node.stats(), **transport}
+    log.info("done after %d ticks; subgoals applied on %d ticks, stale %d, invalid %d",
+             stats["ticks"], stats["subgoals_applied_ticks"], stats["subgoals_stale"], stats["subgoals_invalid"])
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / f"agent-{robot_id}.json").write_text(json.dumps(stats, indent=2, default=_json_default))
+    return 0
+
+
+def _json_default(obj: object) -> object:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    raise TypeError(type(obj).__name__)

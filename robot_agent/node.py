@@ -1,0 +1,241 @@
+"""The onboard computer as a bus node: state + sonar in, velocity command out; reports and
+subgoals over the impaired wireless link to and from the workcell.
+
+Lockstep: the agent acts on tick k once it holds the world's Tick k (sent after the state and scan
+of tick k) and, when a workcell takes part, the workcell's TickDone k-1, so every subgoal sent for
+tick k-1 has reached the link by then. Real time: it acts on every tick as it comes, and commands
+zero speed if no state arrives for ``STATE_TIMEOUT_S``.
+
+    node = AgentNode(AgentConfig(cell="cell1", robot=spec, ...), planner=DirectPlanner())
+    outputs = node.on_message(key, msg, now)   # -> [(key, VelocityCommand), (key, RobotReport)]
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from protocol import keys
+from protocol.link import ImpairedLink, LinkImpairment
+from protocol.messages import (
+    Message,
+    RobotReport,
+    RobotState,
+    SonarScan,
+    Subgoal,
+    Tick,
+    TickDone,
+    VelocityCommand,
+)
+
+log = logging.getLogger(__name__)
+STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
+BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
+
+
+class PlannerLike(Protocol):
+    name: str
+
+    def step(self, ranges: np.ndarray, pose: tuple[float, float, float], target: tuple[float, float],
+             max_speed_mps: float, max_turn_rate_radps: float, speed_cap_mps: float | None = None,
+             goal_distance_m: float | None = None) -> Any: ...
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """What the agent knows of its own robot (from the scenario)."""
+
+    id: str
+    goal: tuple[float, float]
+    max_speed_mps: float
+    max_turn_rate_radps: float
+    max_accel_mps2: float | None
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    cell: str
+    robot: RobotLimits
+    mode: str = "lockstep"  # 'lockstep' | 'realtime'
+    downlink: LinkImpairment = field(default_factory=LinkImpairment)
+    workcell_id: str = "workcell"  # the only sender whose subgoals are accepted
+    bounds: tuple[float, float, float, float] = (-math.inf, -math.inf, math.inf, math.inf)  # xmin, ymin, xmax, ymax
+
+
+@dataclass
+class AgentCounters:
+    ticks: int = 0
+    subgoals_received: int = 0
+    subgoals_applied_ticks: int = 0
+    subgoals_stale: int = 0
+    subgoals_invalid: int = 0
+    subgoals_unknown_sender: int = 0
+    watchdog_stops: int = 0
+
+
+class AgentNode:
+    """Node logic of robot_agent; see the module docstring."""
+
+    def __init__(self, config: AgentConfig, planner: PlannerLike) -> None:
+        self.config = config
+        self.planner = planner
+        rid = config.robot.id
+        self.sender = f"agent.{rid}"
+        self.k_state = keys.robot_key(config.cell, rid, "state")
+        self.k_sonar = keys.robot_key(config.cell, rid, "sonar")
+        self.k_cmd = keys.robot_key(config.cell, rid, "cmd")
+        self.k_report = keys.robot_key(config.cell, rid, "report")
+        self.k_subgoal = keys.robot_key(config.cell, rid, "subgoal")
+        self.k_tick = keys.sim_key(config.cell, "tick")
+        self.k_tick_done = keys.sim_key(config.cell, "tick_done")
+        self.downlink: ImpairedLink[Subgoal] = ImpairedLink(config.downlink, f"downlink/{rid}")
+        self.counters = AgentCounters()
+        self.done = False
+        self._seq = 0
+        self._state: RobotState | None = None
+        self._scan: SonarScan | None = None
+        self._tick: Tick | None = None
+        self._acted_tick = -1
+        self._workcell_done = -1
+        self._held: Subgoal | None = None
+        self._last_state_wall = time.monotonic()
+        self._stopped_by_watchdog = False
+
+    # -- node interface ---------------------------------------------------------------------
+    def patterns(self) -> list[str]:
+        return [keys.robot_pattern(self.config.cell, self.config.robot.id), keys.sim_pattern(self.config.cell)]
+
+    def start(self, now: float) -> list[tuple[str, Message]]:
+        self._last_state_wall = now
+        return []
+
+    def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
+        return []
+
+    def on_message(self, key: str, msg: Message, now: float) -> list[tuple[str, Message]]:
+        if isinstance(msg, RobotState) and key == self.k_state:
+            self._state = msg
+            self._last_state_wall = now
+            self._stopped_by_watchdog = False
+        elif isinstance(msg, SonarScan) and key == self.k_sonar:
+            self._scan = msg
+        elif isinstance(msg, Subgoal) and key == self.k_subgoal:
+            self._receive_subgoal(msg, now)
+        elif isinstance(msg, TickDone) and key == self.k_tick_done:
+            self._workcell_done = max(self._workcell_done, msg.tick)
+        elif isinstance(msg, Tick) and key == self.k_tick:
+            self._tick = msg
+            if msg.final:
+                self.done = True
+                return []
+        else:
+            return []
+        return self._try_act(now)
+
+    def on_timer(self, now: float) -> list[tuple[str, Message]]:
+        if (self.config.mode == "realtime" and not self._stopped_by_watchdog and self._state is not None
+                and now - self._last_state_wall > STATE_TIMEOUT_S):
+            self._stopped_by_watchdog = True
+            self.counters.watchdog_stops += 1
+            log.warning("no state for %.1f s: commanding zero speed", now - self._last_state_wall)
+            return [(self.k_cmd, self._command(self._state.tick, 0.0, 0.0, None, None))]
+        return []
+
+    def next_wakeup(self) -> float | None:
+        if self.config.mode == "realtime":
+            return self._last_state_wall + STATE_TIMEOUT_S
+        return None
+
+    # -- logic ------------------------------------------------------------------------------
+    def _next_seq(self) -> int:
+        self._seq += 1
+        return self._seq
+
+    def _receive_subgoal(self, msg: Subgoal, now: float) -> None:
+        self.counters.subgoals_received += 1
+        if msg.sender != self.config.workcell_id:
+            self.counters.subgoals_unknown_sender += 1
+            log.warning("subgoal from unknown sender %r dropped", msg.sender)
+            return
+        t_sent = msg.t_sim if self.config.mode == "lockstep" else now
+        self.downlink.offer(msg, t_sent)
+
+    def _valid_subgoal(self, sg: Subgoal) -> bool:
+        xmin, ymin, xmax, ymax = self.config.bounds
+        inside = (xmin - BOUNDS_MARGIN_M <= sg.x <= xmax + BOUNDS_MARGIN_M
+                  and ymin - BOUNDS_MARGIN_M <= sg.y <= ymax + BOUNDS_MARGIN_M)
+        if not inside:
+            self.counters.subgoals_invalid += 1
+            log.warning("subgoal (%.2f, %.2f) far outside the scenario dropped", sg.x, sg.y)
+        return inside
+
+    def _ready(self) -> bool:
+        tick, state, scan = self._tick, self._state, self._scan
+        if tick is None or state is None or scan is None:
+            return False
+        k = tick.tick
+        if k <= self._acted_tick or state.tick != k or scan.tick != k:
+            return False
+        if self.config.mode == "lockstep" and tick.workcell and k > 0:
+            return self._workcell_done >= k - 1
+        return True
+
+    def _try_act(self, now: float) -> list[tuple[str, Message]]:
+        if not self._ready():
+            return []
+        assert self._tick is not None and self._state is not None and self._scan is not None
+        tick, state = self._tick, self._state
+        t = tick.t_sim
+        self._acted_tick = tick.tick
+        self.counters.ticks += 1
+        link_now = t if self.config.mode == "lockstep" else now
+        for sg in self.downlink.due(link_now):
+            if self._valid_subgoal(sg) and (self._held is None or sg.t_sim >= self._held.t_sim):
+                self._held = sg
+        if self._held is not None and self._held.valid_until < t:
+            self.counters.subgoals_stale += 1
+            self._held = None
+        robot = self.config.robot
+        running = state.status == "running"
+        subgoal = self._held if running else None
+        if running:
+            target = (subgoal.x, subgoal.y) if subgoal is not None else robot.goal
+            out = self.planner.step(
+                np.asarray(self._scan.ranges, dtype=float), (state.x, state.y, state.theta), target,
+                robot.max_speed_mps, robot.max_turn_rate_radps,
+                speed_cap_mps=subgoal.advised_speed if subgoal is not None else None,
+                goal_distance_m=math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y),
+            )
+            v, omega, pattern = float(out.v_mps), float(out.omega_radps), out.pattern
+        else:
+            v, omega, pattern = 0.0, 0.0, None
+        if subgoal is not None:
+            self.counters.subgoals_applied_ticks += 1
+        sg_point = (subgoal.x, subgoal.y) if subgoal is not None else None
+        mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
+        report = RobotReport(
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(),
+            robot_id=robot.id, tick=tick.tick, x=state.x, y=state.y, theta=state.theta,
+            v=state.v, omega=state.omega, goal=robot.goal, mode=mode,
+            max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
+            max_accel=robot.max_accel_mps2, radius=robot.radius_m,
+        )
+        return [(self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern)), (self.k_report, report)]
+
+    def _command(self, tick: int, v: float, omega: float, subgoal: tuple[float, float] | None,
+                 pattern: int | None) -> VelocityCommand:
+        t = self._tick.t_sim if self._tick is not None else 0.0
+        return VelocityCommand(
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(), robot_id=self.config.robot.id,
+            tick=tick, v=v, omega=omega, subgoal=subgoal, planner=self.planner.name, pattern=pattern,
+        )
+
+    def stats(self) -> dict[str, Any]:
+        return {"robot_id": self.config.robot.id, "planner": self.planner.name,
+                "downlink": self.downlink.stats.as_dict(), **self.counters.__dict__}

@@ -1,0 +1,93 @@
+"""Entry point of the workcell server process.
+
+    python -m workcell_server --connect tcp/127.0.0.1:7447 --latency-ms 200 --loss 0.1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import threading
+from pathlib import Path
+
+from protocol import keys
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
+from protocol.runtime import run_node
+from protocol.session import (
+    add_transport_args,
+    install_stop_signals,
+    make_config,
+    open_session,
+    setup_logging,
+)
+from workcell_server.config import WorkcellConfigError, load_workcell_config
+from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
+from workcell_server.planner import WorkcellPlanner
+
+log = logging.getLogger("workcell_server")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m workcell_server", description="The workcell computer.")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--seed", type=int, default=0, help="link seed (use the run's seed)")
+    p.add_argument("--config", type=Path, help="workcell planner YAML (default: the shipped one)")
+    p.add_argument("--horizon", type=int, help="control periods each candidate is evaluated over (1 = the paper)")
+    p.add_argument("--c-threshold", type=float, help="collision-index threshold C_t [s]")
+    p.add_argument("--monitor-only", action="store_true", help="compute collision indices, send no subgoals")
+    p.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--out", type=Path, help="write workcell.json (indices, interventions, link) here on exit")
+    p.add_argument("-v", "--verbose", action="store_true")
+    add_link_args(p)
+    add_transport_args(p)
+    return p
+
+
+class _LazyPlanner:
+    """Builds the planner on the first decision, once the world's dt is known."""
+
+    def __init__(self, config) -> None:
+        self.config = config
+        self._planners: dict[float, WorkcellPlanner] = {}
+
+    def decide(self, robots, movers, t_effect_s, dt_s):
+        planner = self._planners.get(dt_s)
+        if planner is None:
+            planner = self._planners[dt_s] = WorkcellPlanner(self.config, dt_s)
+        return planner.decide(robots, movers, t_effect_s)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    setup_logging("workcell_server", args.verbose)
+    try:
+        config = load_workcell_config(args.config)
+        updates = {}
+        if args.horizon is not None:
+            updates["horizon"] = args.horizon
+        if args.c_threshold is not None:
+            updates["c_threshold_s"] = args.c_threshold
+        if updates:
+            config = type(config).model_validate({**config.model_dump(), **updates})
+        conf = make_config(args)
+    except (WorkcellConfigError, ValueError) as exc:
+        print(f"workcell_server: {str(exc).splitlines()[0]}")
+        return EXIT_USAGE
+    node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
+    node = WorkcellNode(node_conf, None if args.monitor_only else _LazyPlanner(config))
+    stop = threading.Event()
+    install_stop_signals(stop)
+    try:
+        with open_session(conf, "workcell_server") as session:
+            log.info("workcell up (%s, coordination %s)", args.mode, "off" if args.monitor_only else "on")
+            transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "workcell", "workcell"))
+    except ValueError as exc:
+        log.error("%s", exc)
+        return EXIT_FAILED
+    stats = {**node.stats(), **transport}
+    log.info("done after %d ticks; subgoals sent %s", stats["ticks"], stats["subgoals_sent"])
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "workcell.json").write_text(json.dumps(stats, indent=2))
+    return 0

@@ -1,0 +1,245 @@
+"""The workcell computer as a bus node: robot reports (over the impaired link) and obstacle tracks
+in; collision indices every tick; virtual subgoals (over the link) out when coordination is on.
+
+Lockstep: it works on tick k once it holds the world's Tick k (sent after every track of tick k)
+and the report of tick k from every robot (each is *offered* to that robot's uplink, which decides
+whether and when it is delivered), then publishes its subgoals and finally ``TickDone`` k.
+Real time: it works on every tick as it comes, with whatever the link has delivered by then.
+
+    node = WorkcellNode(WorkcellNodeConfig(cell="cell1"), planner=None)   # None: monitor only
+    outputs = node.on_message(key, msg, now)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from protocol import keys
+from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
+from protocol.messages import Message, ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
+from workcell_server.collision_index import collision_index
+from workcell_server.planner import MoverView, RobotView
+
+log = logging.getLogger(__name__)
+AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
+
+
+@dataclass(frozen=True)
+class WorkcellNodeConfig:
+    cell: str
+    node_id: str = "workcell"
+    mode: str = "lockstep"
+    uplink: LinkImpairment = field(default_factory=LinkImpairment)
+
+
+@dataclass
+class MinIndex:
+    c_s: float = math.inf
+    t_s: float | None = None
+    robot_id: str | None = None
+
+
+class WorkcellNode:
+    """Node logic of workcell_server; see the module docstring."""
+
+    def __init__(self, config: WorkcellNodeConfig, planner: Any | None) -> None:
+        self.config = config
+        self.planner = planner
+        self.sender = config.node_id
+        self.k_tick = keys.sim_key(config.cell, "tick")
+        self.k_done = keys.sim_key(config.cell, "tick_done")
+        self.done = False
+        self._seq = 0
+        self._tick: Tick | None = None
+        self._worked_tick = -1
+        self._raw_tick: dict[str, int] = {}  # robot id -> latest raw report tick seen
+        self._uplinks: dict[str, ImpairedLink[RobotReport]] = {}
+        self._robots: dict[str, RobotReport] = {}  # delivered reports
+        self._tracks: dict[str, ObstacleTrack] = {}
+        self._age_est_s: float | None = None
+        self.min_index: dict[str, MinIndex] = {}
+        self.interventions: dict[str, int] = {}  # robot id -> subgoals sent
+        self.caused_by: dict[str, int] = {}  # obstacle id -> subgoals sent against it
+        self.events: list[dict[str, Any]] = []  # one per intervention episode start
+        self._triggered: dict[str, bool] = {}
+        self.ticks = 0
+        self.age_sum_s = 0.0
+        self.age_max_s = 0.0
+        self.age_count = 0
+
+    # -- node interface ---------------------------------------------------------------------
+    def patterns(self) -> list[str]:
+        c = self.config.cell
+        return [keys.robot_pattern(c, "*", "report"), keys.obstacle_pattern(c), self.k_tick]
+
+    def start(self, now: float) -> list[tuple[str, Message]]:
+        return []
+
+    def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
+        return []
+
+    def on_timer(self, now: float) -> list[tuple[str, Message]]:
+        return []
+
+    def next_wakeup(self) -> float | None:
+        return None
+
+    def on_message(self, key: str, msg: Message, now: float) -> list[tuple[str, Message]]:
+        if isinstance(msg, RobotReport):
+            if key != keys.robot_key(self.config.cell, msg.robot_id, "report"):
+                return []
+            link = self._uplinks.get(msg.robot_id)
+            if link is None:
+                link = ImpairedLink(self.config.uplink, f"uplink/{msg.robot_id}")
+                self._uplinks[msg.robot_id] = link
+            link.offer(msg, msg.t_sim if self.config.mode == "lockstep" else now)
+            self._raw_tick[msg.robot_id] = max(self._raw_tick.get(msg.robot_id, -1), msg.tick)
+        elif isinstance(msg, ObstacleTrack):
+            self._tracks[msg.obstacle_id] = msg
+        elif isinstance(msg, Tick) and key == self.k_tick:
+            self._tick = msg
+            if msg.final:
+                self.done = True
+                return []
+        else:
+            return []
+        return self._try_work(now)
+
+    # -- logic ------------------------------------------------------------------------------
+    def _next_seq(self) -> int:
+        self._seq += 1
+        return self._seq
+
+    def _ready(self) -> bool:
+        tick = self._tick
+        if tick is None or tick.tick <= self._worked_tick:
+            return False
+        if self.config.mode == "lockstep":
+            return all(self._raw_tick.get(r, -1) >= tick.tick for r in tick.robots)
+        return True
+
+    def _try_work(self, now: float) -> list[tuple[str, Message]]:
+        if not self._ready():
+            return []
+        assert self._tick is not None
+        tick = self._tick
+        t = tick.t_sim
+        self._worked_tick = tick.tick
+        self.ticks += 1
+        link_now = t if self.config.mode == "lockstep" else now
+        for rid, link in self._uplinks.items():
+            for rep in link.due(link_now):
+                prev = self._robots.get(rid)
+                if prev is None or rep.t_sim >= prev.t_sim:
+                    self._robots[rid] = rep
+        for rep in self._robots.values():
+            age = max(0.0, t - rep.t_sim)
+            self.age_sum_s += age
+            self.age_count += 1
+            self.age_max_s = max(self.age_max_s, age)
+            self._age_est_s = age if self._age_est_s is None else (1 - AGE_EWMA) * self._age_est_s + AGE_EWMA * age
+        out: list[tuple[str, Message]] = self._plan(t, tick) if self._robots else []
+        out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t,
+                                          t_wall=time.time(), tick=tick.tick)))
+        return out
+
+    def effect_time(self, t: float, dt: float) -> float:
+        """When advice sent now takes effect: the next tick after the estimated link delay."""
+        delay = self._age_est_s or 0.0
+        return t + max(dt, math.ceil(delay / dt - 1e-9) * dt)
+
+    def _plan(self, t: float, tick: Tick) -> list[tuple[str, Message]]:
+        robots = [
+            RobotView(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, theta=r.theta, v=r.v, omega=r.omega,
+                      goal=r.goal, max_speed_mps=r.max_speed, max_turn_rate_radps=r.max_turn_rate,
+                      max_accel_mps2=r.max_accel, radius_m=r.radius)
+            for r in self._robots.values()
+        ]
+        movers = [MoverView(id=o.obstacle_id, t_s=o.t_sim, x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius_m=o.radius)
+                  for o in self._tracks.values()]
+        if self.planner is None:
+            self._monitor(t, robots, movers)
+            return []
+        t_eff = self.effect_time(t, tick.dt_s)
+        decisions = self.planner.decide(robots, movers, t_eff, tick.dt_s)
+        out: list[tuple[str, Message]] = []
+        for d in decisions:
+            for oid, c in d.c_now.items():
+                m = self.min_index.setdefault(oid, MinIndex())
+                if c < m.c_s:
+                    m.c_s, m.t_s, m.robot_id = float(c), t, d.robot_id
+            active = self._robots[d.robot_id].mode != "done"
+            fire = d.triggered and d.subgoal is not None and active
+            if fire and not self._triggered.get(d.robot_id, False):
+                log.info("t=%.1f s: guiding %s around %s (C=%.2f s)", t, d.robot_id, d.target_id,
+                         d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf)
+                self.events.append({"t_s": t, "robot_id": d.robot_id, "obstacle_id": d.target_id,
+                                    "c_s": _finite(d.c_now.get(d.target_id)) if d.target_id else None})
+            if not fire and self._triggered.get(d.robot_id, False):
+                log.info("t=%.1f s: %s released to its own target", t, d.robot_id)
+            self._triggered[d.robot_id] = fire
+            if not fire:
+                continue
+            assert d.subgoal is not None and d.valid_until_s is not None
+            self.interventions[d.robot_id] = self.interventions.get(d.robot_id, 0) + 1
+            if d.target_id:
+                self.caused_by[d.target_id] = self.caused_by.get(d.target_id, 0) + 1
+            sg = Subgoal(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(), robot_id=d.robot_id,
+                x=d.subgoal[0], y=d.subgoal[1], advised_speed=max(0.0, d.advised_speed_mps or 0.0),
+                valid_until=d.valid_until_s, target_id=d.target_id,
+                c_min=d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf,
+                indices={k: (v if not math.isnan(v) else math.inf) for k, v in d.c_now.items()},
+            )
+            out.append((keys.robot_key(self.config.cell, d.robot_id, "subgoal"), sg))
+        return out
+
+    def _monitor(self, t: float, robots: list[RobotView], movers: list[MoverView]) -> None:
+        """Collision indices only (no coordination): C for every robot against every mover/robot."""
+        for r in robots:
+            others = [(m.id, m.x, m.y, m.vx, m.vy) for m in movers] + [
+                (o.id, o.x, o.y, o.v * math.cos(o.theta), o.v * math.sin(o.theta)) for o in robots if o.id != r.id]
+            if not others:
+                continue
+            pos = np.array([o[1:3] for o in others])
+            vel = np.array([o[3:5] for o in others])
+            va = np.array([r.v * math.cos(r.theta), r.v * math.sin(r.theta)])
+            c = collision_index(pos - np.array([r.x, r.y]), va[None, :], vel)
+            for (oid, *_), c_j in zip(others, c.tolist(), strict=True):
+                m = self.min_index.setdefault(oid, MinIndex())
+                if c_j < m.c_s:
+                    m.c_s, m.t_s, m.robot_id = float(c_j), t, r.id
+            j = int(np.argmin(c))
+            log.debug("t=%.1f s: %s smallest C=%.2f s (%s)", t, r.id, c[j], others[j][0])
+
+    def stats(self) -> dict[str, Any]:
+        total = LinkStats()
+        for link in self._uplinks.values():
+            total = total.merge(link.stats)
+        return {
+            "ticks": self.ticks,
+            "coordination": self.planner is not None,
+            "uplink": total.as_dict(),
+            "uplink_per_robot": {rid: link.stats.as_dict() for rid, link in self._uplinks.items()},
+            "data_age_s": {"mean": self.age_sum_s / self.age_count if self.age_count else None,
+                           "max": self.age_max_s if self.age_count else None},
+            "min_collision_index": {oid: {"c_s": _finite(m.c_s), "t_s": m.t_s, "robot_id": m.robot_id}
+                                    for oid, m in sorted(self.min_index.items())},
+            "subgoals_sent": dict(self.interventions),
+            "subgoals_by_obstacle": dict(self.caused_by),
+            "intervention_episodes": self.events,
+        }
+
+
+def _finite(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def link_seed(seed: int) -> int:
+    return derive_seed(seed, "link")

@@ -1,0 +1,229 @@
+"""The simulated world as a bus node: publishes every robot's state and sonar scan, every moving
+obstacle's track and then the Tick; steps when it has what the mode requires.
+
+Lockstep: tick k+1 is simulated only after the command of every robot for tick k and (unless
+there is no workcell) the workcell's TickDone k, so the same scenario, seed and flags give the same
+trajectory. The world starts once the liveliness token of every expected process is up, and stops
+with an error if one of them goes away mid-run. Real time: it steps every dt/speed seconds of wall
+time; a robot whose command for the last tick is missing keeps its previous one (counted late).
+
+    node = WorldNode(WorldNodeConfig(cell="cell1"), World(load_scenario("table1"), seed=0))
+    outputs = node.start(now)   # waits for readiness, then frame 0
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from protocol import keys
+from protocol.messages import (
+    Message,
+    ObstacleTrack,
+    RobotState,
+    SonarScan,
+    Tick,
+    TickDone,
+    VelocityCommand,
+)
+from world_sim.world import Command, World
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class WorldNodeConfig:
+    cell: str
+    mode: str = "lockstep"  # 'lockstep' | 'realtime'
+    speed: float = 1.0  # real-time factor (realtime mode)
+    workcell: bool = True  # expect a workcell (lockstep waits for its TickDone)
+    stall_timeout_s: float = 30.0  # [s] wall time without progress in lockstep -> failure
+
+
+class WorldNode:
+    """Node logic of world_sim; see the module docstring."""
+
+    sender = "world"
+
+    def __init__(self, config: WorldNodeConfig, world: World) -> None:
+        self.config = config
+        self.world = world
+        self.scenario = world.scenario
+        self.robot_ids = tuple(r.id for r in self.scenario.robots)
+        self.obstacle_ids = tuple(o.id for o in self.scenario.obstacles)
+        c = config.cell
+        self._k_state = {r: keys.robot_key(c, r, "state") for r in self.robot_ids}
+        self._k_sonar = {r: keys.robot_key(c, r, "sonar") for r in self.robot_ids}
+        self._k_cmd = {keys.robot_key(c, r, "cmd"): r for r in self.robot_ids}
+        self._k_track = {o: keys.obstacle_key(c, o) for o in self.obstacle_ids}
+        self._k_tick = keys.sim_key(c, "tick")
+        self._k_done = keys.sim_key(c, "tick_done")
+        self.expected = {("agent", r) for r in self.robot_ids}
+        if config.workcell:
+            self.expected.add(("workcell", "workcell"))
+        self._present: set[tuple[str, str]] = set()
+        self.started = False
+        self.done = False
+        self.failure: str | None = None
+        self._seq = 0
+        self._commands: dict[str, VelocityCommand] = {}  # latest command per robot
+        self._last: dict[str, Command] = {r: Command(0.0, 0.0) for r in self.robot_ids}
+        self._workcell_done = -1
+        self.late_commands = 0
+        self.t_wall_start: float | None = None
+        self.t_wall_first_tick: float | None = None
+        self._next_step_wall: float | None = None
+        self._last_progress = time.monotonic()
+
+    def patterns(self) -> list[str]:
+        return [keys.robot_pattern(self.config.cell, "*", "cmd"), self._k_done]
+
+    # -- node interface ---------------------------------------------------------------------
+    def start(self, now: float) -> list[tuple[str, Message]]:
+        self.t_wall_start = now
+        self._last_progress = now
+        return self._maybe_begin(now)
+
+    def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
+        who = (role, node_id)
+        if who not in self.expected:
+            return []
+        if present:
+            self._present.add(who)
+            log.info("%s %s is up (%d/%d)", role, node_id, len(self._present), len(self.expected))
+            return self._maybe_begin(now)
+        self._present.discard(who)
+        if self.started and not self.done:
+            self._fail(f"{role} {node_id} went away at t={self.world.t:.1f} s")
+        return []
+
+    def on_message(self, key: str, msg: Message, now: float) -> list[tuple[str, Message]]:
+        if isinstance(msg, VelocityCommand):
+            robot = self._k_cmd.get(key)
+            if robot is None or msg.robot_id != robot:
+                return []
+            if msg.tick == self.world.tick:
+                self._commands[robot] = msg
+        elif isinstance(msg, TickDone) and key == self._k_done:
+            self._workcell_done = max(self._workcell_done, msg.tick)
+        else:
+            return []
+        if self.config.mode == "lockstep":
+            return self._try_step_lockstep(now)
+        return []
+
+    def on_timer(self, now: float) -> list[tuple[str, Message]]:
+        if not self.started or self.done:
+            return []
+        if self.config.mode == "realtime":
+            if self._next_step_wall is not None and now >= self._next_step_wall:
+                return self._step_realtime(now)
+        elif now - self._last_progress > self.config.stall_timeout_s:
+            self._fail(f"lockstep stalled at tick {self.world.tick}: waiting for {', '.join(self._waiting_for())}")
+        return []
+
+    def next_wakeup(self) -> float | None:
+        if self.config.mode == "realtime" and self.started and not self.done:
+            return self._next_step_wall
+        return None
+
+    # -- logic ------------------------------------------------------------------------------
+    def _fail(self, why: str) -> None:
+        log.error("%s", why)
+        self.failure = why
+        self.done = True
+
+    def _waiting_for(self) -> list[str]:
+        k = self.world.tick
+        out = [f"command of {r}" for r in self.robot_ids if self._commands.get(r) is None or self._commands[r].tick != k]
+        if self.config.workcell and self._workcell_done < k:
+            out.append("workcell TickDone")
+        return out
+
+    def _maybe_begin(self, now: float) -> list[tuple[str, Message]]:
+        if self.started or not self.expected <= self._present:
+            return []
+        self.started = True
+        self.t_wall_first_tick = now
+        self._last_progress = now
+        log.info("all %d processes up: starting %s in %s mode", len(self.expected), self.scenario.name, self.config.mode)
+        if self.config.mode == "realtime":
+            self._next_step_wall = now + self.scenario.dt_s / self.config.speed
+        return self._frame(final=False)
+
+    def _next_seq(self) -> int:
+        self._seq += 1
+        return self._seq
+
+    def _frame(self, final: bool) -> list[tuple[str, Message]]:
+        w = self.world
+        t, k, wall = w.t, w.tick, time.time()
+        out: list[tuple[str, Message]] = []
+        states = w.robot_states()
+        for rid in self.robot_ids:
+            s = states[rid]
+            out.append((self._k_state[rid], RobotState(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
+                x=s.x, y=s.y, theta=s.theta, v=s.v, omega=s.omega, status=s.status)))
+            out.append((self._k_sonar[rid], SonarScan(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
+                ranges=tuple(float(r) for r in w.sonar(rid)))))
+        for o in w.obstacle_states():
+            out.append((self._k_track[o.id], ObstacleTrack(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, obstacle_id=o.id, tick=k,
+                x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius=o.radius)))
+        out.append((self._k_tick, Tick(
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k, dt_s=self.scenario.dt_s,
+            mode=self.config.mode, robots=self.robot_ids, obstacles=self.obstacle_ids,
+            workcell=self.config.workcell, final=final)))
+        return out
+
+    def _apply(self, k: int) -> list[tuple[str, Message]]:
+        commands: dict[str, Command] = {}
+        for rid in self.robot_ids:
+            msg = self._commands.get(rid)
+            if msg is not None and msg.tick == k:
+                commands[rid] = Command(msg.v, msg.omega, msg.subgoal)
+            else:
+                self.late_commands += 1
+                prev = self._last[rid]
+                commands[rid] = Command(prev.v_mps, prev.omega_radps, None)
+        self._last = commands
+        for ev in self.world.step(commands):
+            log.info("t=%.1f s: %s %s%s at (%.2f, %.2f)", ev.t, ev.robot_id, ev.kind,
+                     f" with {ev.other_id}" if ev.other_id else "", ev.x, ev.y)
+        if self.world.done:
+            self.done = True
+            return self._frame(final=True)
+        return self._frame(final=False)
+
+    def _try_step_lockstep(self, now: float) -> list[tuple[str, Message]]:
+        if not self.started or self.done:
+            return []
+        k = self.world.tick
+        if any(self._commands.get(r) is None or self._commands[r].tick != k for r in self.robot_ids):
+            return []
+        if self.config.workcell and self._workcell_done < k:
+            return []
+        self._last_progress = now
+        return self._apply(k)
+
+    def _step_realtime(self, now: float) -> list[tuple[str, Message]]:
+        assert self._next_step_wall is not None
+        period = self.scenario.dt_s / self.config.speed
+        self._next_step_wall += period
+        if self._next_step_wall < now:  # fell behind: do not try to catch up in a burst
+            self._next_step_wall = now + period
+        return self._apply(self.world.tick)
+
+    def stats(self, now: float) -> dict[str, Any]:
+        start = self.t_wall_first_tick
+        return {
+            "mode": self.config.mode,
+            "ticks": self.world.tick,
+            "late_commands": self.late_commands,
+            "wall_time_s": (now - start) if start is not None else 0.0,
+            "failure": self.failure,
+        }
