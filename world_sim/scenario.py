@@ -1,0 +1,423 @@
+"""Scenario files: YAML (metres, degrees, seconds) validated once into frozen SI models.
+
+The file schema (version 1) is the pydantic ``_*File`` models below, with unknown fields
+forbidden; :func:`scenario_from_dict` converts a validated file into :class:`Scenario`
+(radians, SI names). Any problem raises :class:`ScenarioError` with a one-line message
+``<file>: <field path>: <what is wrong>``.
+
+Example:
+    scenario = load_scenario("table1")
+    segments = scenario.wall_segments()  # (K, 4) [x1, y1, x2, y2] [m]
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+__all__ = [
+    "ObstacleSpec",
+    "RobotSpec",
+    "Scenario",
+    "ScenarioError",
+    "SonarSpec",
+    "list_scenarios",
+    "load_scenario",
+    "scenario_from_dict",
+    "scenario_to_yaml_dict",
+]
+
+SCHEMA_VERSION = 1
+Repeat = Literal["once", "loop", "patrol"]
+Point = tuple[float, float]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; ``str`` is one line: ``<file>: <field path>: <problem>``."""
+
+
+# --------------------------------------------------------------------------- SI models
+
+
+@dataclass(frozen=True)
+class SonarSpec:
+    """Sonar ring parameters (SI)."""
+
+    count: int = 16  # sensors evenly spaced CCW, sensor 0 forward
+    beam_width_rad: float = math.radians(25.0)  # [rad] full cone
+    min_range_m: float = 0.15  # [m]
+    max_range_m: float = 5.0  # [m]
+    noise_std_m: float = 0.01  # [m]
+    dropout: float = 0.0  # probability that a reading returns max_range
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """One robot (SI)."""
+
+    id: str
+    start: Point  # [m]
+    heading_rad: float  # [rad] CCW from +x
+    goal: Point  # [m]
+    max_speed_mps: float  # [m/s]
+    max_turn_rate_radps: float  # [rad/s]
+    max_accel_mps2: float | None  # [m/s^2], None = unlimited
+    radius_m: float  # [m]
+
+
+@dataclass(frozen=True)
+class ObstacleSpec:
+    """One moving obstacle (SI): constant velocity (start + heading) or a waypoint path."""
+
+    id: str
+    radius_m: float  # [m]
+    speed_mps: float  # [m/s]
+    start: Point | None = None  # [m]
+    heading_rad: float | None = None  # [rad]
+    waypoints: tuple[Point, ...] | None = None  # [m]
+    repeat: Repeat = "once"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario in SI units; ``source`` (file or ``<dict>``) is not compared."""
+
+    version: int
+    name: str
+    description: str
+    dt_s: float  # [s] control period, one world tick
+    duration_s: float  # [s] sim time limit
+    seed: int
+    goal_tolerance_m: float  # [m]
+    sonar: SonarSpec
+    robots: tuple[RobotSpec, ...]
+    obstacles: tuple[ObstacleSpec, ...]
+    walls: tuple[tuple[Point, ...], ...]  # polylines [m]
+    source: str = field(default="<dict>", compare=False)
+
+    def wall_segments(self) -> np.ndarray:
+        """All wall polylines as ``(K, 4)`` segments ``[x1, y1, x2, y2]`` [m]."""
+        parts = [
+            np.hstack((np.asarray(w[:-1]), np.asarray(w[1:]))) for w in self.walls if len(w) >= 2
+        ]
+        return np.vstack(parts).astype(np.float64) if parts else np.zeros((0, 4))
+
+
+# --------------------------------------------------------------------------- file schema
+
+
+class _Base(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class _SonarFile(_Base):
+    count: int = Field(16, ge=1)
+    beam_width: float = Field(25.0, gt=0, le=360)  # [deg] full cone
+    min_range: float = Field(0.15, ge=0)  # [m]
+    max_range: float = Field(5.0, gt=0)  # [m]
+    noise_std: float = Field(0.01, ge=0)  # [m]
+    dropout: float = Field(0.0, ge=0, le=1)
+
+
+class _RobotFile(_Base):
+    id: str = Field(min_length=1)
+    start: Point  # [m]
+    heading: float  # [deg]
+    goal: Point  # [m]
+    max_speed: float = Field(gt=0)  # [m/s]
+    max_turn_rate: float = Field(gt=0)  # [deg/s]
+    max_accel: float | None = Field(None, gt=0)  # [m/s^2]
+    radius: float = Field(gt=0)  # [m]
+
+
+class _ObstacleFile(_Base):
+    id: str = Field(min_length=1)
+    start: Point | None = None  # [m]
+    heading: float | None = None  # [deg]
+    waypoints: list[Point] | None = Field(None, min_length=2)  # [m]
+    repeat: Repeat | None = None
+    speed: float = Field(gt=0)  # [m/s]
+    radius: float = Field(gt=0)  # [m]
+
+
+class _ScenarioFile(_Base):
+    version: int
+    name: str = Field(min_length=1)
+    description: str = ""
+    dt: float = Field(gt=0)  # [s]
+    duration: float = Field(gt=0)  # [s]
+    seed: int = 0
+    goal_tolerance: float = Field(gt=0)  # [m]
+    sonar: _SonarFile = _SonarFile()
+    robots: list[_RobotFile] = Field(min_length=1)
+    obstacles: list[_ObstacleFile] | None = None
+    walls: list[Annotated[list[Point], Field(min_length=2)]] | None = None
+
+
+# --------------------------------------------------------------------------- errors
+
+
+def _loc_path(loc: tuple[Any, ...]) -> str:
+    """``('robots', 0, 'max_speed')`` -> ``robots[0].max_speed``."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out or "<root>"
+
+
+def _message(err: dict[str, Any]) -> str:
+    kind, ctx = err["type"], err.get("ctx", {})
+    bounds = {"greater_than": "gt", "greater_than_equal": "ge", "less_than": "lt"}
+    bounds["less_than_equal"] = "le"
+    ops = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+    if kind in bounds:
+        key = bounds[kind]
+        limit = ctx[key]
+        if isinstance(limit, float) and limit.is_integer():
+            limit = int(limit)
+        return f"must be {ops[key]} {limit}"
+    if kind == "missing":
+        return "required field is missing"
+    if kind == "extra_forbidden":
+        return "unknown field"
+    if kind == "finite_number":
+        return "must be a finite number"
+    if kind == "too_short":
+        return f"needs at least {ctx.get('min_length')} items"
+    return str(err["msg"]).removeprefix("Value error, ")
+
+
+def _fail(source: str, path: str, what: str) -> ScenarioError:
+    return ScenarioError(f"{source}: {path}: {what}")
+
+
+# --------------------------------------------------------------------------- conversion
+
+
+def _deg_to_rad(deg: float) -> float:
+    return math.radians(deg)
+
+
+def _rad_to_deg(rad: float) -> float:
+    """Degrees that convert back to exactly ``rad`` (keeps load(dump(s)) == s)."""
+    d = math.degrees(rad)
+    for cand in (round(d, 9), d):
+        if math.radians(cand) == rad:
+            return cand
+    lo = hi = d
+    for _ in range(8):
+        lo, hi = math.nextafter(lo, -math.inf), math.nextafter(hi, math.inf)
+        for cand in (lo, hi):
+            if math.radians(cand) == rad:
+                return cand
+    return d
+
+
+def _pt(p: Point) -> Point:
+    return (float(p[0]), float(p[1]))
+
+
+def _check(f: _ScenarioFile, source: str) -> None:
+    """Cross-field rules pydantic field constraints cannot express."""
+    if f.version != SCHEMA_VERSION:
+        raise _fail(source, "version", f"must be {SCHEMA_VERSION}, got {f.version}")
+    if f.sonar.max_range <= f.sonar.min_range:
+        raise _fail(source, "sonar.max_range", f"must be > min_range ({f.sonar.min_range})")
+    seen: dict[str, str] = {}
+    items = [("robots", i, r.id) for i, r in enumerate(f.robots)]
+    items += [("obstacles", i, o.id) for i, o in enumerate(f.obstacles or [])]
+    for group, i, ident in items:
+        where = f"{group}[{i}].id"
+        if ident in seen:
+            raise _fail(source, where, f"duplicate id {ident!r} (also {seen[ident]})")
+        seen[ident] = where
+    for i, o in enumerate(f.obstacles or []):
+        here = f"obstacles[{i}]"
+        has_cv = o.start is not None or o.heading is not None
+        if has_cv and o.waypoints is not None:
+            raise _fail(source, here, "give either start + heading or waypoints, not both")
+        if o.waypoints is None:
+            if o.start is None:
+                raise _fail(source, f"{here}.start", "required (or give waypoints)")
+            if o.heading is None:
+                raise _fail(source, f"{here}.heading", "required with start")
+            if o.repeat is not None:
+                raise _fail(source, f"{here}.repeat", "only allowed with waypoints")
+
+
+def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
+    """Validate a scenario in file units and convert it to SI.
+
+    Args:
+        data: Parsed YAML mapping (metres, degrees, seconds).
+        source: File name used in error messages.
+
+    Returns:
+        The frozen SI :class:`Scenario`.
+
+    Raises:
+        ScenarioError: One line naming ``source``, the field path and the problem.
+    """
+    if not isinstance(data, dict):
+        raise _fail(source, "<root>", f"must be a mapping, got {type(data).__name__}")
+    try:
+        f = _ScenarioFile.model_validate(data)
+    except ValidationError as exc:
+        errs = exc.errors()
+        first = errs[0]
+        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
+        raise _fail(source, _loc_path(first["loc"]), _message(first) + more) from None
+    _check(f, source)
+    s = f.sonar
+    sonar = SonarSpec(
+        count=s.count,
+        beam_width_rad=_deg_to_rad(s.beam_width),
+        min_range_m=s.min_range,
+        max_range_m=s.max_range,
+        noise_std_m=s.noise_std,
+        dropout=s.dropout,
+    )
+    robots = tuple(
+        RobotSpec(
+            id=r.id,
+            start=_pt(r.start),
+            heading_rad=_deg_to_rad(r.heading),
+            goal=_pt(r.goal),
+            max_speed_mps=r.max_speed,
+            max_turn_rate_radps=_deg_to_rad(r.max_turn_rate),
+            max_accel_mps2=r.max_accel,
+            radius_m=r.radius,
+        )
+        for r in f.robots
+    )
+    obstacles = tuple(
+        ObstacleSpec(
+            id=o.id,
+            radius_m=o.radius,
+            speed_mps=o.speed,
+            start=None if o.start is None else _pt(o.start),
+            heading_rad=None if o.heading is None else _deg_to_rad(o.heading),
+            waypoints=None if o.waypoints is None else tuple(_pt(p) for p in o.waypoints),
+            repeat=o.repeat or "once",
+        )
+        for o in (f.obstacles or [])
+    )
+    walls = tuple(tuple(_pt(p) for p in w) for w in (f.walls or []))
+    return Scenario(
+        version=f.version,
+        name=f.name,
+        description=f.description,
+        dt_s=f.dt,
+        duration_s=f.duration,
+        seed=f.seed,
+        goal_tolerance_m=f.goal_tolerance,
+        sonar=sonar,
+        robots=robots,
+        obstacles=obstacles,
+        walls=walls,
+        source=source,
+    )
+
+
+def scenario_to_yaml_dict(s: Scenario) -> dict:
+    """Back to file units (degrees); ``scenario_from_dict(scenario_to_yaml_dict(s)) == s``."""
+    robots = []
+    for r in s.robots:
+        row: dict[str, Any] = {
+            "id": r.id,
+            "start": list(r.start),
+            "heading": _rad_to_deg(r.heading_rad),
+            "goal": list(r.goal),
+            "max_speed": r.max_speed_mps,
+            "max_turn_rate": _rad_to_deg(r.max_turn_rate_radps),
+        }
+        if r.max_accel_mps2 is not None:
+            row["max_accel"] = r.max_accel_mps2
+        row["radius"] = r.radius_m
+        robots.append(row)
+    obstacles = []
+    for o in s.obstacles:
+        row = {"id": o.id}
+        if o.waypoints is None:
+            row["start"] = list(o.start or (0.0, 0.0))
+            row["heading"] = _rad_to_deg(o.heading_rad or 0.0)
+        else:
+            row["waypoints"] = [list(p) for p in o.waypoints]
+            row["repeat"] = o.repeat
+        row["speed"] = o.speed_mps
+        row["radius"] = o.radius_m
+        obstacles.append(row)
+    return {
+        "version": s.version,
+        "name": s.name,
+        "description": s.description,
+        "dt": s.dt_s,
+        "duration": s.duration_s,
+        "seed": s.seed,
+        "goal_tolerance": s.goal_tolerance_m,
+        "sonar": {
+            "count": s.sonar.count,
+            "beam_width": _rad_to_deg(s.sonar.beam_width_rad),
+            "min_range": s.sonar.min_range_m,
+            "max_range": s.sonar.max_range_m,
+            "noise_std": s.sonar.noise_std_m,
+            "dropout": s.sonar.dropout,
+        },
+        "robots": robots,
+        "obstacles": obstacles,
+        "walls": [[list(p) for p in w] for w in s.walls],
+    }
+
+
+# --------------------------------------------------------------------------- files
+
+
+def _scenario_dir() -> Path:
+    return Path(str(resources.files("world_sim") / "scenarios"))
+
+
+def list_scenarios() -> list[str]:
+    """Names of the shipped scenarios (``world_sim/scenarios/*.yaml``), sorted."""
+    return sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
+
+
+def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
+    """Load a shipped scenario by name (``"table1"``) or a YAML file by path.
+
+    Raises:
+        ScenarioError: Unknown name, missing file, YAML syntax error or invalid content.
+    """
+    text = os.fspath(name_or_path)
+    path = Path(text)
+    is_path = path.suffix in (".yaml", ".yml") or os.sep in text or path.exists()
+    if not is_path:
+        path = _scenario_dir() / f"{text}.yaml"
+        if not path.is_file():
+            shipped = ", ".join(list_scenarios())
+            raise ScenarioError(f"{text}: unknown scenario name; shipped: {shipped}")
+    label = path.name if not is_path else text
+    try:
+        raw = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError(f"{label}: file not found") from None
+    except OSError as exc:
+        raise ScenarioError(f"{label}: cannot read: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else "<yaml>"
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{label}: {where}: YAML syntax error: {problem}") from None
+    return scenario_from_dict(data, source=label)

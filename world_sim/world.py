@@ -1,0 +1,382 @@
+"""The world: robots, moving obstacles and walls advanced one control tick at a time.
+
+Gymnasium-like: build a :class:`World` from a :class:`~world_sim.scenario.Scenario`, read
+``robot_states()`` / ``sonar(id)``, call ``step(commands)`` until ``done``. The world owns one
+``np.random.Generator`` (sonar noise), so the same seed gives the same trajectory.
+
+Example:
+    world = World(load_scenario("table1"), seed=0)
+    events = world.step({"amr1": Command(0.3, 0.0)})
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from world_sim.kinematics import clip_command, unicycle_step
+from world_sim.obstacles import obstacle_state
+from world_sim.scenario import Scenario
+from world_sim.sonar import add_noise, cast_ring
+
+__all__ = [
+    "CONTACT_TOL_M",
+    "TRAJECTORY_COLUMNS",
+    "Command",
+    "Event",
+    "ObstacleTruth",
+    "RobotTruth",
+    "World",
+    "point_segment_distances",
+    "write_trajectory_csv",
+]
+
+CONTACT_TOL_M = 1e-9  # [m] boundaries closer than this count as touching (a collision)
+TIME_TOL_S = 1e-9  # [s] slack when comparing tick * dt with the duration
+WALL_ID = "wall"
+TRAJECTORY_COLUMNS = (
+    "tick", "t", "kind", "id", "x", "y", "theta", "v", "omega", "cmd_v", "cmd_omega",
+    "subgoal_x", "subgoal_y", "clearance", "status",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Command:
+    """One tick's command for a robot; ``subgoal`` [m] is what the agent steered at (recorded)."""
+
+    v_mps: float
+    omega_radps: float
+    subgoal: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class RobotTruth:
+    """Ground-truth robot state; ``status`` is running, reached, collision or timeout."""
+
+    id: str
+    x: float  # [m]
+    y: float  # [m]
+    theta: float  # [rad]
+    v: float  # [m/s]
+    omega: float  # [rad/s]
+    status: str
+
+
+@dataclass(frozen=True)
+class ObstacleTruth:
+    """Ground-truth moving obstacle state."""
+
+    id: str
+    x: float  # [m]
+    y: float  # [m]
+    vx: float  # [m/s]
+    vy: float  # [m/s]
+    radius: float  # [m]
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened to a robot at time ``t`` [s] at ``(x, y)`` [m]."""
+
+    t: float
+    kind: str  # 'collision' | 'reached' | 'timeout'
+    robot_id: str
+    other_id: str | None
+    x: float
+    y: float
+
+
+def point_segment_distances(point: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Distances [m] from one ``(2,)`` point to each of ``(K, 4)`` segments -> ``(K,)``."""
+    a = segments[:, :2]
+    e = segments[:, 2:] - a
+    w = point - a
+    len_sq = np.einsum("ij,ij->i", e, e)
+    u = np.einsum("ij,ij->i", w, e) / np.where(len_sq > 0.0, len_sq, 1.0)
+    np.clip(u, 0.0, 1.0, out=u)
+    d = w - u[:, None] * e
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+
+class World:
+    """Robots (unicycles) among moving obstacles and static walls, stepped by ``dt``.
+
+    Args:
+        scenario: Validated scenario (SI).
+        seed: Sensor-noise seed; overrides ``scenario.seed`` when given.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
+        self.scenario = scenario
+        self.seed = scenario.seed if seed is None else int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        self._dt = scenario.dt_s
+        self._segments = scenario.wall_segments()  # (K, 4) [m], fixed
+        self._robots = scenario.robots
+        self._index = {r.id: i for i, r in enumerate(self._robots)}
+        n = len(self._robots)
+        self._pose = np.array([[*r.start, r.heading_rad] for r in self._robots], dtype=float)
+        self._pose = self._pose.reshape(n, 3)
+        self._radius = np.array([r.radius_m for r in self._robots])
+        self._v = np.zeros(n)
+        self._omega = np.zeros(n)
+        self._status = ["running"] * n
+        self._last_cmd = [Command(0.0, 0.0)] * n
+        self._cmd: list[Command | None] = [None] * n  # command received this tick
+        self._events: list[Event] = []
+        self._rows: list[dict] = []
+        self._path_m = np.zeros(n)
+        self._min_clear = np.full(n, np.inf)
+        self._subgoal_ticks = [0] * n
+        self._episodes = [0] * n
+        self._prev_subgoal = [False] * n
+        self._reached_t: list[float | None] = [None] * n
+        self.tick = 0
+        self._refresh()
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def t(self) -> float:
+        """Sim time [s], ``tick * dt`` (never accumulated)."""
+        return self.tick * self._dt
+
+    @property
+    def done(self) -> bool:
+        """True when no robot is still running."""
+        return all(s != "running" for s in self._status)
+
+    def robot_states(self) -> dict[str, RobotTruth]:
+        """Ground truth of every robot, keyed by id."""
+        return {
+            r.id: RobotTruth(
+                r.id,
+                *map(float, self._pose[i]),
+                float(self._v[i]),
+                float(self._omega[i]),
+                self._status[i],
+            )  # fmt: skip
+            for i, r in enumerate(self._robots)
+        }
+
+    def obstacle_states(self) -> list[ObstacleTruth]:
+        """Ground truth of every moving obstacle at the current tick."""
+        return [
+            ObstacleTruth(o.id, *map(float, self._obs[j, :4]), o.radius_m)
+            for j, o in enumerate(self.scenario.obstacles)
+        ]
+
+    def sonar(self, robot_id: str) -> np.ndarray:
+        """Noisy ``(S,)`` sonar ranges [m] of ``robot_id`` at the current tick (cached)."""
+        return self._sonar[self._index[robot_id]].copy()
+
+    def clearance(self, robot_id: str) -> float:
+        """Smallest gap [m] between the robot's boundary and any other (walls, obstacles,
+        other robots); negative when overlapping, ``inf`` in an empty world."""
+        return float(self._gaps(self._index[robot_id])[0])
+
+    # ------------------------------------------------------------------ internals
+
+    def _circles(self, skip: int | None = None) -> np.ndarray:
+        """``(M, 3)`` [x, y, r] of obstacles and robots (except robot ``skip``)."""
+        keep = np.arange(len(self._robots)) != skip
+        robots = np.column_stack((self._pose[keep, :2], self._radius[keep]))
+        return np.vstack((self._obs[:, [0, 1, 4]], robots))
+
+    def _gaps(self, i: int) -> tuple[float, str | None]:
+        """Smallest boundary gap [m] of robot ``i`` and the id of what it is closest to."""
+        p, r = self._pose[i, :2], self._radius[i]
+        best, who = math.inf, None
+        if self._segments.shape[0]:
+            g = float(point_segment_distances(p, self._segments).min()) - r
+            best, who = g, WALL_ID
+        for j, o in enumerate(self.scenario.obstacles):
+            g = math.hypot(*(self._obs[j, :2] - p)) - r - o.radius_m
+            if g < best:
+                best, who = g, o.id
+        for k, other in enumerate(self._robots):
+            if k != i:
+                g = math.hypot(*(self._pose[k, :2] - p)) - r - other.radius_m
+                if g < best:
+                    best, who = g, other.id
+        return best, who
+
+    def _refresh(self) -> None:
+        """Obstacles, clearances and sonar for the current tick, then record its rows."""
+        t = self.t
+        specs = self.scenario.obstacles
+        self._obs = np.zeros((len(specs), 5))  # [x, y, vx, vy, r]
+        for j, o in enumerate(specs):
+            self._obs[j] = (*obstacle_state(o, t), o.radius_m)
+        self._clear = [self._gaps(i) for i in range(len(self._robots))]
+        for i, (gap, _) in enumerate(self._clear):
+            self._min_clear[i] = min(self._min_clear[i], gap)
+        spec = self.scenario.sonar
+        self._sonar = []
+        for i in range(len(self._robots)):  # fixed order -> fixed RNG draws
+            true = cast_ring(self._pose[i], self._radius[i], spec, self._segments, self._circles(i))
+            self._sonar.append(add_noise(true, spec, self._rng))
+        self._record()
+
+    def _record(self) -> None:
+        tick, t = self.tick, self.t
+        for i, r in enumerate(self._robots):
+            cmd = self._cmd[i]
+            sub = cmd.subgoal if cmd is not None else None
+            self._rows.append({
+                "tick": tick, "t": t, "kind": "robot", "id": r.id,
+                "x": self._pose[i, 0], "y": self._pose[i, 1], "theta": self._pose[i, 2],
+                "v": self._v[i], "omega": self._omega[i],
+                "cmd_v": "" if cmd is None else cmd.v_mps,
+                "cmd_omega": "" if cmd is None else cmd.omega_radps,
+                "subgoal_x": "" if sub is None else sub[0],
+                "subgoal_y": "" if sub is None else sub[1],
+                "clearance": self._clear[i][0], "status": self._status[i],
+            })  # fmt: skip
+        for j, o in enumerate(self.scenario.obstacles):
+            x, y, vx, vy = self._obs[j, :4]
+            self._rows.append({
+                "tick": tick, "t": t, "kind": "obstacle", "id": o.id, "x": x, "y": y,
+                "theta": math.atan2(vy, vx), "v": math.hypot(vx, vy), "omega": 0.0,
+                "cmd_v": "", "cmd_omega": "", "subgoal_x": "", "subgoal_y": "",
+                "clearance": "", "status": "",
+            })  # fmt: skip
+
+    def _event(self, kind: str, i: int, other: str | None) -> Event:
+        ev = Event(self.t, kind, self._robots[i].id, other, *map(float, self._pose[i, :2]))
+        self._events.append(ev)
+        return ev
+
+    # ------------------------------------------------------------------ step
+
+    def step(self, commands: Mapping[str, Command]) -> list[Event]:
+        """Apply one tick of commands, move everything by ``dt`` and detect events.
+
+        Missing commands reuse the robot's last one; robots that collided or reached their
+        goal stay stopped and ignore commands. Collisions (touching counts) are checked after
+        integration, then goals, then the time limit.
+
+        Returns:
+            Events of this tick (also kept for :meth:`summary`).
+        """
+        dt = self._dt
+        for i, r in enumerate(self._robots):
+            if self._status[i] != "running":
+                self._cmd[i] = None
+                self._v[i] = self._omega[i] = 0.0
+                continue
+            cmd = commands.get(r.id, self._last_cmd[i])
+            self._last_cmd[i] = self._cmd[i] = cmd
+            v, w = clip_command(cmd.v_mps, cmd.omega_radps, float(self._v[i]), r, dt)
+            self._pose[i] = unicycle_step(self._pose[i], v, w, dt)
+            self._v[i], self._omega[i] = v, w
+            self._path_m[i] += v * dt  # arc length of an exact unicycle step
+            has_sub = cmd.subgoal is not None
+            self._subgoal_ticks[i] += has_sub
+            self._episodes[i] += has_sub and not self._prev_subgoal[i]
+            self._prev_subgoal[i] = has_sub
+        self.tick += 1
+        running = [s == "running" for s in self._status]
+        self._refresh_obstacles_only()
+        events: list[Event] = []
+        for i, r in enumerate(self._robots):
+            if not running[i]:
+                continue
+            gap, who = self._gaps(i)
+            if gap <= CONTACT_TOL_M:
+                self._status[i] = "collision"
+                events.append(self._event("collision", i, who))
+                # A robot it hit that is still running collides too (same tick, same contact).
+                k = self._index.get(who or "")
+                if k is not None and running[k] and self._status[k] == "running":
+                    self._status[k] = "collision"
+                    events.append(self._event("collision", k, r.id))
+        for i, r in enumerate(self._robots):
+            if self._status[i] == "running" and math.dist(self._pose[i, :2], r.goal) <= (
+                self.scenario.goal_tolerance_m
+            ):
+                self._status[i] = "reached"
+                self._reached_t[i] = self.t
+                events.append(self._event("reached", i, None))
+        if self.t >= self.scenario.duration_s - TIME_TOL_S:
+            for i in range(len(self._robots)):
+                if self._status[i] == "running":
+                    self._status[i] = "timeout"
+                    events.append(self._event("timeout", i, None))
+        for i in range(len(self._robots)):
+            if self._status[i] in ("collision", "reached"):
+                self._v[i] = self._omega[i] = 0.0
+        self._refresh()
+        return events
+
+    def _refresh_obstacles_only(self) -> None:
+        t = self.t
+        for j, o in enumerate(self.scenario.obstacles):
+            self._obs[j] = (*obstacle_state(o, t), o.radius_m)
+
+    # ------------------------------------------------------------------ records
+
+    def trajectory_rows(self) -> list[dict]:
+        """One row per tick per robot and per obstacle (tick 0 and after every step)."""
+        return list(self._rows)
+
+    @property
+    def events(self) -> list[Event]:
+        """All events so far, in order."""
+        return list(self._events)
+
+    def summary(self) -> dict:
+        """Per-robot outcome and metrics plus run totals (a robot still running reports
+        ``'running'``)."""
+        robots = {}
+        for i, r in enumerate(self._robots):
+            straight = math.dist(r.start, r.goal)  # [m]
+            robots[r.id] = {
+                "outcome": self._status[i],
+                "time_to_goal_s": self._reached_t[i],
+                "path_length_m": float(self._path_m[i]),
+                "min_clearance_m": float(self._min_clear[i]),
+                "collisions": [
+                    {"t": e.t, "other_id": e.other_id, "x": e.x, "y": e.y}
+                    for e in self._events
+                    if e.kind == "collision" and e.robot_id == r.id
+                ],
+                "interventions": self._subgoal_ticks[i],
+                "subgoal_episodes": self._episodes[i],
+                "lower_bound_s": straight / r.max_speed_mps,
+            }
+        status = self._status
+        if "collision" in status:
+            outcome = "collision"
+        elif all(s == "reached" for s in status):
+            outcome = "reached"
+        elif "running" in status:
+            outcome = "running"
+        else:
+            outcome = "timeout"
+        return {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, bool) or value is None:
+        return "" if value is None else str(value)
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return "%.6f" % float(value)  # noqa: UP031 - fixed format is the point
+    return str(value)
+
+
+def write_trajectory_csv(rows: list[dict], path: str | os.PathLike) -> None:
+    """Write trajectory rows with :data:`TRAJECTORY_COLUMNS`; floats as ``%.6f`` so the same
+    rows always give a byte-identical file."""
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(TRAJECTORY_COLUMNS)
+        for row in rows:
+            writer.writerow([_fmt(row.get(c, "")) for c in TRAJECTORY_COLUMNS])
