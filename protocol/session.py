@@ -71,8 +71,10 @@ def open_session(conf: zenoh.Config, what: str = "") -> zenoh.Session:
     try:
         return zenoh.open(conf)
     except Exception as exc:
-        hint = f" ({what})" if what else ""
-        raise ValueError(f"could not open a Zenoh session{hint}: {exc}") from None
+        who = f" for {what}" if what else ""
+        text = str(exc).split(" at /")[0]  # drop the Rust source location
+        raise ValueError(f"could not open a Zenoh session{who}: {text}; is the router (world_sim --listen, "
+                         "or the deploy harness) running at the --connect endpoint?") from None
 
 
 def install_stop_signals(stop: threading.Event) -> None:

@@ -1,0 +1,124 @@
+"""The whole system as separate OS processes over Zenoh on loopback, through the harness."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from support import children_of, pid_alive
+
+pytestmark = pytest.mark.timeout(120)
+
+
+def run_deploy(procs, *args: str, timeout: float = 90.0):
+    p = procs.start("-m", "deploy", "run", *args)
+    out, _ = p.communicate(timeout=timeout)
+    return p.returncode, out
+
+
+def summary(out: Path) -> dict:
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_table1_direct_without_workcell_collides_with_obs1(procs, tmp_path) -> None:
+    out = tmp_path / "run"
+    code, text = run_deploy(procs, "table1", "--planner", "direct", "--no-workcell", "--out", str(out))
+    assert code == 3, text
+    s = summary(out)
+    assert s["outcome"] == "collision"
+    (col,) = s["collisions"]
+    assert col["other_id"] == "obs1"
+    # centres would meet at 9.8 s; contact (0.5 m apart) after the start-up acceleration is ~9.0 s
+    assert 8.5 <= col["t"] <= 9.9
+    assert abs(col["y"] - 2.75) < 0.3
+    for field in ("scenario", "seed", "mode", "outcome", "sim_time_s", "time_to_goal_s", "path_length_m",
+                  "min_clearance_m", "collisions", "interventions", "ticks", "wall_time_s", "link", "processes",
+                  "lower_bound_s"):
+        assert field in s, field
+    assert s["lower_bound_s"] == pytest.approx(23.0)
+    assert {p["name"] for p in s["processes"]} == {"world_sim", "robot_agent.amr1"}
+    assert (out / "map.png").stat().st_size > 10_000
+    assert "COLLISION" in text
+
+
+def test_lockstep_is_deterministic_through_the_impaired_link(procs, tmp_path) -> None:
+    args = ("table1", "--planner", "direct", "--latency-ms", "200", "--jitter-ms", "50", "--loss", "0.1",
+            "--seed", "7", "--no-map")
+    a, b = tmp_path / "a", tmp_path / "b"
+    code_a, text_a = run_deploy(procs, *args, "--out", str(a))
+    code_b, text_b = run_deploy(procs, *args, "--out", str(b))
+    assert code_a == code_b and code_a in (0, 3, 4), text_a + text_b
+    assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
+    sa, sb = summary(a), summary(b)
+    assert sa["link"] == sb["link"]
+    assert sa["link"]["uplink"]["dropped"] > 0  # the link really dropped reports
+    assert sa["interventions"] > 0  # and the workcell really steered
+
+
+def test_realtime_run_at_speed_5(procs, tmp_path) -> None:
+    out = tmp_path / "rt"
+    t0 = time.monotonic()
+    code, text = run_deploy(procs, "table1", "--planner", "direct", "--mode", "realtime", "--speed", "5",
+                            "--out", str(out), "--no-map")
+    wall = time.monotonic() - t0
+    assert code in (0, 3), text
+    s = summary(out)
+    assert s["mode"] == "realtime"
+    sim = s["sim_time_s"]
+    # paced by the wall clock: sim time / 5 within start-up slack, not as fast as lockstep
+    assert s["sim_wall_time_s"] == pytest.approx(sim / 5, rel=0.25)
+    assert wall < sim / 5 + 20
+    assert s["late_commands"] < 0.2 * s["ticks"]
+
+
+def test_harness_leaves_no_child_when_one_is_killed(procs, tmp_path) -> None:
+    out = tmp_path / "kill"
+    p = procs.start("-m", "deploy", "run", "table1", "--planner", "direct", "--mode", "realtime", "--out", str(out),
+                    "--no-map")
+    for line in p.stdout:  # readiness is an event: the harness says so
+        if "processes ready" in line:
+            break
+    kids = children_of(p.pid)
+    assert len(kids) == 3
+    agent = next(pid for pid in kids if "robot_agent" in Path(f"/proc/{pid}/cmdline").read_text())
+    os.kill(agent, signal.SIGKILL)
+    rest, _ = p.communicate(timeout=30)
+    assert p.returncode == 5
+    assert re.search(r"robot_agent\.amr1 \(pid \d+\) died", rest), rest
+    assert not [pid for pid in kids if pid_alive(pid)]
+
+
+def test_ctrl_c_stops_every_child(procs, tmp_path) -> None:
+    p = procs.start("-m", "deploy", "run", "table1", "--planner", "direct", "--mode", "realtime", "--out",
+                    str(tmp_path / "int"), "--no-map")
+    for line in p.stdout:
+        if "processes ready" in line:
+            break
+    kids = children_of(p.pid)
+    p.send_signal(signal.SIGINT)
+    p.communicate(timeout=20)
+    assert p.returncode == 130
+    assert not [pid for pid in kids if pid_alive(pid)]
+
+
+def test_bad_scenario_exits_2_with_one_line(procs, tmp_path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((Path(__file__).parents[2] / "world_sim/scenarios/table1.yaml").read_text()
+                   .replace("max_speed: 0.3", "max_speed: 0"))
+    code, text = run_deploy(procs, str(bad))
+    assert code == 2
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "robots[0].max_speed" in lines[0] and "bad.yaml" in lines[0], text
+    code, text = run_deploy(procs, "no_such_scenario")
+    assert code == 2 and "table1" in text  # lists the shipped names
+
+
+def test_bad_flag_exits_2(procs) -> None:
+    code, text = run_deploy(procs, "table1", "--loss", "1.5")
+    assert code == 2 and "--loss" in text

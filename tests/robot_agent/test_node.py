@@ -1,0 +1,133 @@
+"""AgentNode logic fed with events, no middleware: lockstep gating, subgoal handling, reports."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from protocol import keys
+from protocol.link import LinkImpairment
+from protocol.messages import RobotReport, RobotState, SonarScan, Subgoal, Tick, TickDone, VelocityCommand
+from robot_agent.direct import DirectPlanner
+from robot_agent.node import AgentConfig, AgentNode, RobotLimits
+
+CELL = "c"
+LIMITS = RobotLimits(id="amr1", goal=(3.0, 7.0), max_speed_mps=0.3, max_turn_rate_radps=math.radians(100),
+                     max_accel_mps2=0.5, radius_m=0.25)
+
+
+def node(workcell_id: str = "workcell", downlink: LinkImpairment | None = None) -> AgentNode:
+    cfg = AgentConfig(cell=CELL, robot=LIMITS, downlink=downlink or LinkImpairment(), workcell_id=workcell_id,
+                      bounds=(0.0, 0.0, 10.0, 10.0))
+    return AgentNode(cfg, DirectPlanner())
+
+
+def frame(n: AgentNode, k: int, workcell: bool = True, x: float = 3.0, y: float = 0.1, theta: float = math.pi / 2):
+    t = k * 0.1
+    out = []
+    out += n.on_message(keys.robot_key(CELL, "amr1", "state"),
+                        RobotState(sender="world", t_sim=t, robot_id="amr1", tick=k, x=x, y=y, theta=theta, v=0.3,
+                                   omega=0.0), 0.0)
+    out += n.on_message(keys.robot_key(CELL, "amr1", "sonar"),
+                        SonarScan(sender="world", t_sim=t, robot_id="amr1", tick=k, ranges=(5.0,) * 16), 0.0)
+    out += n.on_message(keys.sim_key(CELL, "tick"),
+                        Tick(sender="world", t_sim=t, tick=k, dt_s=0.1, robots=("amr1",), workcell=workcell), 0.0)
+    return out
+
+
+def done(n: AgentNode, k: int):
+    return n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", t_sim=k * 0.1, tick=k), 0.0)
+
+
+def subgoal(n: AgentNode, t: float, x: float = 1.0, y: float = 1.0, valid_until: float = 1.0, sender: str = "workcell",
+            speed: float = 0.1):
+    return n.on_message(keys.robot_key(CELL, "amr1", "subgoal"),
+                        Subgoal(sender=sender, t_sim=t, robot_id="amr1", x=x, y=y, advised_speed=speed,
+                                valid_until=valid_until), 0.0)
+
+
+def test_acts_on_tick_with_command_and_report() -> None:
+    n = node()
+    out = frame(n, 0)
+    assert [type(m) for _, m in out] == [VelocityCommand, RobotReport]
+    cmd = out[0][1]
+    assert cmd.tick == 0 and cmd.v == pytest.approx(0.3) and cmd.subgoal is None
+    report = out[1][1]
+    assert report.goal == (3.0, 7.0) and report.mode == "goal" and out[1][0] == keys.robot_key(CELL, "amr1", "report")
+
+
+def test_lockstep_waits_for_workcell_tick_done() -> None:
+    n = node()
+    frame(n, 0)
+    assert frame(n, 1) == []  # TickDone 0 not yet seen
+    out = done(n, 0)
+    assert [type(m) for _, m in out] == [VelocityCommand, RobotReport]
+    assert frame(n, 2, workcell=False) != []  # no workcell in the run: no wait
+
+
+def test_subgoal_steers_and_caps_speed() -> None:
+    n = node()
+    frame(n, 0)
+    subgoal(n, t=0.0, x=1.0, y=0.1, valid_until=0.25)
+    frame(n, 1)
+    cmd = done(n, 0)[0][1]
+    assert cmd.subgoal == (1.0, 0.1)
+    assert cmd.v == pytest.approx(0.1)  # advised speed caps
+    assert cmd.omega > 0  # subgoal to the left of a robot heading +y
+    assert n.counters.subgoals_applied_ticks == 1
+
+
+def test_stale_subgoal_dropped() -> None:
+    n = node()
+    frame(n, 0)
+    subgoal(n, t=0.0, valid_until=0.05)
+    frame(n, 1)
+    cmd = done(n, 0)[0][1]
+    assert cmd.subgoal is None  # valid_until 0.05 < t = 0.1: stale, dropped
+    assert n.counters.subgoals_stale == 1
+    assert cmd.v == pytest.approx(0.3)
+
+
+def test_unknown_sender_and_far_outside_subgoals_dropped() -> None:
+    n = node()
+    frame(n, 0)
+    subgoal(n, t=0.0, sender="intruder")
+    subgoal(n, t=0.0, x=1e6, y=0.0)
+    frame(n, 1)
+    cmd = done(n, 0)[0][1]
+    assert cmd.subgoal is None
+    assert n.counters.subgoals_unknown_sender == 1
+    assert n.counters.subgoals_invalid == 1
+    assert cmd.v == pytest.approx(0.3)  # goes on toward its target at full speed
+
+
+def test_downlink_delay_applies_in_sim_time() -> None:
+    n = node(downlink=LinkImpairment(latency_ms=250))
+    frame(n, 0)
+    subgoal(n, t=0.0, valid_until=5.0)  # delivered at the first tick >= 0.25 s: tick 3
+    applied = []
+    for k in range(1, 5):
+        frame(n, k)
+        applied.append(done(n, k - 1)[0][1].subgoal)
+    assert applied == [None, None, (1.0, 1.0), (1.0, 1.0)]
+    assert n.downlink.stats.delivered == 1
+    assert n.downlink.stats.mean_delay_s == pytest.approx(0.3)
+
+
+def test_final_tick_ends_the_node() -> None:
+    n = node()
+    n.on_message(keys.sim_key(CELL, "tick"), Tick(sender="world", tick=5, dt_s=0.1, final=True), 0.0)
+    assert n.done
+
+
+def test_realtime_watchdog_commands_zero() -> None:
+    cfg = AgentConfig(cell=CELL, robot=LIMITS, mode="realtime")
+    n = AgentNode(cfg, DirectPlanner())
+    n.start(0.0)
+    frame(n, 0)
+    n._last_state_wall = 0.0
+    assert n.on_timer(0.3) == []
+    out = n.on_timer(0.6)
+    assert len(out) == 1 and out[0][1].v == 0.0
+    assert n.on_timer(0.9) == []  # once, not every wake-up

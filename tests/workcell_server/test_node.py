@@ -1,0 +1,85 @@
+"""WorkcellNode logic fed with events, no middleware."""
+
+from __future__ import annotations
+
+import math
+
+from protocol import keys
+from protocol.link import LinkImpairment
+from protocol.messages import ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
+from workcell_server.config import load_workcell_config
+from workcell_server.main import _LazyPlanner
+from workcell_server.node import WorkcellNode, WorkcellNodeConfig
+
+CELL = "c"
+
+
+def report(k: int, y: float, rid: str = "amr1") -> RobotReport:
+    return RobotReport(sender=f"agent.{rid}", t_sim=k * 0.1, robot_id=rid, tick=k, x=3.0, y=y, theta=math.pi / 2,
+                       v=0.3, omega=0.0, goal=(3.0, 7.0), max_speed=0.3, max_turn_rate=math.radians(100),
+                       max_accel=0.5, radius=0.25)
+
+
+def track(k: int, y: float) -> ObstacleTrack:
+    return ObstacleTrack(sender="world", t_sim=k * 0.1, obstacle_id="obs1", tick=k, x=3.0, y=y, vx=0.0, vy=-0.2,
+                         radius=0.25)
+
+
+def tick(k: int, robots=("amr1",)) -> Tick:
+    return Tick(sender="world", t_sim=k * 0.1, tick=k, dt_s=0.1, robots=robots, obstacles=("obs1",))
+
+
+def feed(n: WorkcellNode, k: int, robot_y: float, obs_y: float, robots=("amr1",)):
+    out = n.on_message(keys.obstacle_key(CELL, "obs1"), track(k, obs_y), 0.0)
+    out += n.on_message(keys.sim_key(CELL, "tick"), tick(k, robots), 0.0)
+    for rid in robots:
+        out += n.on_message(keys.robot_key(CELL, rid, "report"), report(k, robot_y, rid), 0.0)
+    return out
+
+
+def make(planner: bool, uplink: LinkImpairment | None = None) -> WorkcellNode:
+    cfg = WorkcellNodeConfig(cell=CELL, uplink=uplink or LinkImpairment())
+    return WorkcellNode(cfg, _LazyPlanner(load_workcell_config()) if planner else None)
+
+
+def test_monitor_computes_collision_index_and_sends_tick_done_only() -> None:
+    n = make(planner=False)
+    out = feed(n, 0, robot_y=1.0, obs_y=5.0)
+    assert [type(m) for _, m in out] == [TickDone]
+    # head-on: |p| = 4 m, closing at 0.5 m/s -> C = 8 s
+    assert n.min_index["obs1"].c_s == 8.0
+
+
+def test_waits_for_every_robot_report_in_lockstep() -> None:
+    n = make(planner=False)
+    n.on_message(keys.obstacle_key(CELL, "obs1"), track(0, 5.0), 0.0)
+    assert n.on_message(keys.sim_key(CELL, "tick"), tick(0, ("amr1", "amr2")), 0.0) == []
+    assert n.on_message(keys.robot_key(CELL, "amr1", "report"), report(0, 1.0), 0.0) == []
+    out = n.on_message(keys.robot_key(CELL, "amr2", "report"), report(0, 1.0, "amr2"), 0.0)
+    assert [type(m) for _, m in out] == [TickDone]
+
+
+def test_coordination_sends_subgoal_before_tick_done_when_close() -> None:
+    n = make(planner=True)
+    out = feed(n, 0, robot_y=3.0, obs_y=4.5)  # C = 1.5 / 0.5 = 3 s, under the default threshold
+    kinds = [type(m) for _, m in out]
+    assert kinds[-1] is TickDone and Subgoal in kinds
+    sg = next(m for _, m in out if isinstance(m, Subgoal))
+    assert sg.target_id == "obs1" and sg.valid_until > 0.0 and sg.indices["obs1"] > 0
+    assert n.stats()["subgoals_sent"] == {"amr1": 1}
+
+
+def test_far_apart_sends_nothing() -> None:
+    n = make(planner=True)
+    out = feed(n, 0, robot_y=0.0, obs_y=100.0)
+    assert [type(m) for _, m in out] == [TickDone]
+
+
+def test_uplink_delay_ages_the_data_and_pushes_effect_time() -> None:
+    n = make(planner=False, uplink=LinkImpairment(latency_ms=300))
+    for k in range(10):
+        feed(n, k, robot_y=1.0 + 0.03 * k, obs_y=5.0)
+    stats = n.stats()
+    assert stats["data_age_s"]["max"] >= 0.3 - 1e-9
+    assert n.effect_time(1.0, 0.1) >= 1.3 - 1e-9
+    assert stats["uplink"]["sent"] == 10 and stats["uplink"]["delivered"] <= 7

@@ -1,0 +1,80 @@
+"""WorldNode logic fed with events, no middleware: readiness, lockstep gating, failure on loss."""
+
+from __future__ import annotations
+
+from protocol import keys
+from protocol.messages import ObstacleTrack, RobotState, SonarScan, Tick, TickDone, VelocityCommand
+from world_sim.node import WorldNode, WorldNodeConfig
+from world_sim.scenario import load_scenario
+from world_sim.world import World
+
+CELL = "c"
+
+
+def make(workcell: bool = True) -> WorldNode:
+    return WorldNode(WorldNodeConfig(cell=CELL, workcell=workcell), World(load_scenario("table1"), seed=0))
+
+
+def cmd(k: int) -> VelocityCommand:
+    return VelocityCommand(sender="agent.amr1", t_sim=k * 0.1, robot_id="amr1", tick=k, v=0.3, omega=0.0)
+
+
+def test_waits_for_every_process_then_sends_frame_in_order() -> None:
+    n = make()
+    assert n.start(0.0) == []
+    assert n.on_alive("agent", "amr1", True, 0.0) == []
+    out = n.on_alive("workcell", "workcell", True, 0.0)
+    kinds = [type(m) for _, m in out]
+    assert kinds == [RobotState, SonarScan] + [ObstacleTrack] * 4 + [Tick]
+    assert out[-1][1].tick == 0 and out[-1][1].robots == ("amr1",) and out[-1][1].workcell
+
+
+def test_steps_only_with_command_and_tick_done() -> None:
+    n = make()
+    n.start(0.0)
+    n.on_alive("agent", "amr1", True, 0.0)
+    n.on_alive("workcell", "workcell", True, 0.0)
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0) == []
+    out = n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", tick=0), 0.0)
+    assert out[-1][1].tick == 1
+    # a command for a wrong tick is ignored
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0) == []
+    assert n.world.tick == 1
+
+
+def test_no_workcell_steps_on_commands_alone() -> None:
+    n = make(workcell=False)
+    n.start(0.0)
+    n.on_alive("agent", "amr1", True, 0.0)
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0)
+    assert out[-1][1].tick == 1
+
+
+def test_process_going_away_mid_run_fails_the_run() -> None:
+    n = make()
+    n.start(0.0)
+    n.on_alive("agent", "amr1", True, 0.0)
+    n.on_alive("workcell", "workcell", True, 0.0)
+    n.on_alive("agent", "amr1", False, 1.0)
+    assert n.done and "agent amr1 went away" in (n.failure or "")
+
+
+def test_lockstep_stall_is_reported_with_what_is_missing() -> None:
+    n = make()
+    n.start(0.0)
+    n.on_alive("agent", "amr1", True, 0.0)
+    n.on_alive("workcell", "workcell", True, 0.0)
+    n.on_timer(100.0)
+    assert n.done and "command of amr1" in (n.failure or "") and "workcell TickDone" in (n.failure or "")
+
+
+def test_run_ends_with_final_tick() -> None:
+    n = make(workcell=False)
+    n.start(0.0)
+    out = n.on_alive("agent", "amr1", True, 0.0)
+    k = 0
+    while not n.done:
+        out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(k), 0.0)
+        k += 1
+    assert out[-1][1].final and n.world.summary()["outcome"] == "collision"
+    assert isinstance(out[-1][1], Tick)
