@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import signal
@@ -89,10 +90,8 @@ class Procs:
     def cleanup(self) -> None:
         for p in self.procs:
             for pid in children_of(p.pid):
-                try:
+                with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
             if p.poll() is None:
                 p.kill()
             p.wait()

@@ -7,12 +7,12 @@ import signal
 import time
 
 import pytest
+from support import wait_for
 
 from deploy.harness import free_port
 from protocol import keys
 from protocol.codec import decode, encode
 from protocol.messages import RobotState, SonarScan, Tick, VelocityCommand
-from support import wait_for
 
 pytestmark = pytest.mark.timeout(90)
 

@@ -10,7 +10,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from support import children_of, pid_alive
 
 pytestmark = pytest.mark.timeout(120)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import msgpack
@@ -131,10 +132,8 @@ def test_oversized_refused_before_unpacking() -> None:
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=200))
 def test_random_bytes_never_crash(payload: bytes) -> None:
-    try:
+    with contextlib.suppress(ProtocolError):
         decode(payload)
-    except ProtocolError:
-        pass
 
 
 def test_messages_are_frozen() -> None:

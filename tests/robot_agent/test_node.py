@@ -8,7 +8,15 @@ import pytest
 
 from protocol import keys
 from protocol.link import LinkImpairment
-from protocol.messages import RobotReport, RobotState, SonarScan, Subgoal, Tick, TickDone, VelocityCommand
+from protocol.messages import (
+    RobotReport,
+    RobotState,
+    SonarScan,
+    Subgoal,
+    Tick,
+    TickDone,
+    VelocityCommand,
+)
 from robot_agent.direct import DirectPlanner
 from robot_agent.node import AgentConfig, AgentNode, RobotLimits
 
