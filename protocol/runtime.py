@@ -64,7 +64,7 @@ class Bus:
     def publish(self, key: str, msg: Message) -> None:
         pub = self._publishers.get(key)
         if pub is None:
-            pub = self._session.declare_publisher(key)
+            pub = self._session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
             self._publishers[key] = pub
         pub.put(encode(msg))
         self.published += 1

@@ -1,3 +1,3 @@
 """Fixtures (helpers live in tests/support.py)."""
 
-from support import hub, procs  # noqa: F401 - fixtures
+from tests.support import hub, procs  # noqa: F401 - fixtures

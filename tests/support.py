@@ -58,6 +58,10 @@ class Hub:
         self.session.declare_subscriber(pattern, lambda s: q.put((str(s.key_expr), s.payload.to_bytes())))
         return q
 
+    def put(self, key: str, payload: bytes) -> None:
+        """Publish reliably (congestion control BLOCK, like the system's own publishers)."""
+        self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
     def alive_queue(self, pattern: str) -> queue.SimpleQueue:
         q: queue.SimpleQueue = queue.SimpleQueue()
         self.session.liveliness().declare_subscriber(

@@ -7,12 +7,12 @@ import signal
 import time
 
 import pytest
-from support import wait_for
 
 from deploy.harness import free_port
 from protocol import keys
 from protocol.codec import decode, encode
 from protocol.messages import RobotState, SonarScan, Tick, VelocityCommand
+from tests.support import wait_for
 
 pytestmark = pytest.mark.timeout(90)
 
@@ -38,19 +38,23 @@ def test_agent_survives_garbage_on_the_bus(procs, hub, tmp_path) -> None:
     alive = hub.alive_queue(keys.alive_pattern("cell1"))
     cmds = hub.queue(keys.robot_key("cell1", "amr1", "cmd"))
     agent = procs.start("-m", "robot_agent", "table1", "--planner", "direct", "--connect", hub.endpoint,
-                        "--out", str(tmp_path))
+                        "--out", str(tmp_path), "-v")
     wait_for(alive, lambda e: e == (keys.alive_key("cell1", "agent", "amr1"), True))
     state_key = keys.robot_key("cell1", "amr1", "state")
     garbage = [b"", b"\xc1\xc1", b"\x93\x01\x02", encode(Tick(sender="w", tick=0, dt_s=0.1))[:5], b"x" * 70_000]
     for g in garbage:
-        hub.session.put(state_key, g)
-    hub.session.put(state_key, encode(RobotState(sender="world", robot_id="amr1", tick=0, x=3.0, y=0.1,
+        hub.put(state_key, g)
+    hub.put(state_key, encode(RobotState(sender="world", robot_id="amr1", tick=0, x=3.0, y=0.1,
                                                  theta=1.57, v=0.0, omega=0.0)))
-    hub.session.put(keys.robot_key("cell1", "amr1", "sonar"),
+    hub.put(keys.robot_key("cell1", "amr1", "sonar"),
                     encode(SonarScan(sender="world", robot_id="amr1", tick=0, ranges=(5.0,) * 16)))
-    hub.session.put(keys.sim_key("cell1", "tick"),
+    hub.put(keys.sim_key("cell1", "tick"),
                     encode(Tick(sender="world", tick=0, dt_s=0.1, robots=("amr1",), workcell=False)))
-    _, payload = wait_for(cmds, lambda e: True)
+    try:
+        _, payload = wait_for(cmds, lambda e: True)
+    except AssertionError:
+        agent.kill()
+        raise AssertionError(f"no command; agent log:\n{agent.communicate()[0]}") from None
     cmd = decode(payload)
     assert isinstance(cmd, VelocityCommand) and cmd.tick == 0  # still serving after the garbage
     agent.send_signal(signal.SIGTERM)

@@ -10,7 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
-from support import children_of, pid_alive
+
+from tests.support import children_of, pid_alive
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -88,7 +89,7 @@ def test_harness_leaves_no_child_when_one_is_killed(procs, tmp_path) -> None:
     agent = next(pid for pid in kids if "robot_agent" in Path(f"/proc/{pid}/cmdline").read_text())
     os.kill(agent, signal.SIGKILL)
     rest, _ = p.communicate(timeout=30)
-    assert p.returncode == 5
+    assert p.returncode == 5, rest
     assert re.search(r"robot_agent\.amr1 \(pid \d+\) died", rest), rest
     assert not [pid for pid in kids if pid_alive(pid)]
 
