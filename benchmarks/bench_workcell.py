@@ -1,0 +1,85 @@
+"""Benchmark: one WorkcellPlanner.decide() for R robots x M movers (not a test).
+
+Robots and movers are placed at random (seeded) in a square whose side grows with sqrt(R),
+movers biased to lie near robots and head towards them, so most robots trigger a search.
+Prints the median wall time [ms] per decide() for 1x4, 10x50 and 50x200 side by side.
+
+    /tmp/venv/bin/python benchmarks/bench_workcell.py
+    /tmp/venv/bin/python benchmarks/bench_workcell.py --repeats 50 --horizon 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from workcell_server.config import load_workcell_config
+from workcell_server.planner import MoverView, RobotView, WorkcellPlanner
+
+DT_S = 0.1  # [s]
+SIZES = ((1, 4), (10, 50), (50, 200))
+
+
+def make_views(n_robots: int, n_movers: int, seed: int) -> tuple[list, list]:
+    """Seeded random robots and movers; each mover starts 1-3 m from a robot, closing in."""
+    rng = np.random.default_rng(seed)
+    side_m = 10.0 * math.sqrt(n_robots)
+    robots = []
+    for k in range(n_robots):
+        x, y = rng.uniform(0, side_m, size=2)
+        th = rng.uniform(-math.pi, math.pi)
+        robots.append(
+            RobotView(f"r{k}", 0.0, x, y, th, rng.uniform(0.1, 0.3), rng.uniform(-0.3, 0.3),
+                      (x + 5 * math.cos(th), y + 5 * math.sin(th)), 0.3, math.radians(100),
+                      0.5, 0.25)
+        )
+    movers = []
+    for k in range(n_movers):
+        host = robots[k % n_robots]
+        bearing = rng.uniform(-math.pi, math.pi)
+        dist = rng.uniform(1.0, 3.0)
+        x, y = host.x + dist * math.cos(bearing), host.y + dist * math.sin(bearing)
+        head = bearing + math.pi + rng.normal(0.0, 0.4)  # roughly towards the host robot
+        s = rng.uniform(0.1, 0.4)
+        movers.append(MoverView(f"m{k}", 0.0, x, y, s * math.cos(head), s * math.sin(head), 0.25))
+    return robots, movers
+
+
+def bench(
+    n_robots: int, n_movers: int, repeats: int, horizon: int, prune: bool
+) -> tuple[float, int]:
+    """Median decide() time [ms] and the number of robots that triggered a search."""
+    cfg = load_workcell_config().model_copy(update={"horizon": horizon})
+    planner = WorkcellPlanner(cfg, DT_S, prune=prune)
+    robots, movers = make_views(n_robots, n_movers, seed=n_robots * 1000 + n_movers)
+    triggered = sum(d.triggered for d in planner.decide(robots, movers, 0.0))  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        planner.decide(robots, movers, 0.0)
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times)), triggered
+
+
+def main(repeats: int, horizon: int) -> None:
+    cfg = load_workcell_config()
+    print(f"decide() median over {repeats} runs, grid {cfg.speed_grid_size}x"
+          f"{cfg.turn_grid_size}, horizon {horizon}")
+    print(f"{'robots x movers':>16} {'triggered':>10} {'ms (pruned)':>12} {'ms (all)':>9} "
+          f"{'ratio':>6}")
+    for n_r, n_m in SIZES:
+        ms, trig = bench(n_r, n_m, repeats, horizon, prune=True)
+        ms_all, _ = bench(n_r, n_m, repeats, horizon, prune=False)
+        print(f"{f'{n_r} x {n_m}':>16} {f'{trig}/{n_r}':>10} {ms:12.2f} {ms_all:9.2f} "
+              f"{ms_all / ms:6.1f}")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--horizon", type=int, default=1)
+    args = parser.parse_args()
+    main(args.repeats, args.horizon)
