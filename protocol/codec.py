@@ -32,7 +32,7 @@ class ProtocolError(ValueError):
 
 def encode(msg: Message) -> bytes:
     """Serialize a message to msgpack bytes."""
-    return msgpack.packb(msg.model_dump(mode="python"), use_bin_type=True)
+    return msgpack.packb(msg.__dict__, use_bin_type=True)  # flat models: the field dict is the dump
 
 
 def decode(data: bytes | bytearray | memoryview) -> Message:

@@ -131,6 +131,7 @@ class Subgoal(Header):
 
     type: Literal["subgoal"] = "subgoal"
     robot_id: Ident
+    tick: Annotated[int, Field(ge=0)] = 0  # the world tick the advice was computed at
     x: Finite  # [m]
     y: Finite  # [m]
     advised_speed: NonNegFinite  # [m/s]
@@ -145,6 +146,7 @@ class TickDone(Header):
 
     type: Literal["tick_done"] = "tick_done"
     tick: Annotated[int, Field(ge=0)]
+    subgoals: dict[Ident, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)  # sent this tick per robot
 
 
 class Heartbeat(Header):

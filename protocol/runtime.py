@@ -87,10 +87,13 @@ def run_node(
     inbox: queue.SimpleQueue[tuple[Any, str, Any]] = queue.SimpleQueue()
     bad = BadMessageCounter()
     bus = Bus(session)
-    subscribers = [
-        session.declare_subscriber(p, lambda s: inbox.put((None, str(s.key_expr), s.payload.to_bytes())))
-        for p in patterns
-    ]
+    def on_sample(sample: zenoh.Sample) -> None:  # runs on Zenoh's network thread: enqueue only
+        inbox.put((None, str(sample.key_expr), sample.payload.to_bytes()))
+
+    # indirect=False: no extra Python thread per subscriber, so samples of one link reach the
+    # inbox in the order they were sent, across subscribers
+    subscribers = [session.declare_subscriber(p, zenoh.handlers.Callback(on_sample, indirect=False))
+                   for p in patterns]
     liveliness_sub = None
     if alive_pattern is not None:
         liveliness_sub = session.liveliness().declare_subscriber(

@@ -103,13 +103,15 @@ class AgentNode:
         self._tick: Tick | None = None
         self._acted_tick = -1
         self._workcell_done = -1
+        self._expected_subgoals: dict[int, int] = {}  # tick -> subgoals the workcell sent us then
+        self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
         self._last_state_wall = time.monotonic()
         self._stopped_by_watchdog = False
 
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
-        return [keys.robot_pattern(self.config.cell, self.config.robot.id), keys.sim_pattern(self.config.cell)]
+        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_tick, self.k_tick_done]
 
     def start(self, now: float) -> list[tuple[str, Message]]:
         self._last_state_wall = now
@@ -129,6 +131,7 @@ class AgentNode:
             self._receive_subgoal(msg, now)
         elif isinstance(msg, TickDone) and key == self.k_tick_done:
             self._workcell_done = max(self._workcell_done, msg.tick)
+            self._expected_subgoals[msg.tick] = msg.subgoals.get(self.config.robot.id, 0)
         elif isinstance(msg, Tick) and key == self.k_tick:
             self._tick = msg
             if msg.final:
@@ -164,6 +167,7 @@ class AgentNode:
             log.warning("subgoal from unknown sender %r dropped", msg.sender)
             return
         t_sent = msg.t_sim if self.config.mode == "lockstep" else now
+        self._arrived_subgoals[msg.tick] = self._arrived_subgoals.get(msg.tick, 0) + 1
         self.downlink.offer(msg, t_sent)
 
     def _valid_subgoal(self, sg: Subgoal) -> bool:
@@ -183,7 +187,11 @@ class AgentNode:
         if k <= self._acted_tick or state.tick != k or scan.tick != k:
             return False
         if self.config.mode == "lockstep" and tick.workcell and k > 0:
-            return self._workcell_done >= k - 1
+            # the workcell is done with k-1 and every subgoal it sent us for k-1 is here
+            # (TickDone says how many), whatever order the messages arrived in
+            if self._workcell_done < k - 1:
+                return False
+            return self._arrived_subgoals.get(k - 1, 0) >= self._expected_subgoals.get(k - 1, 0)
         return True
 
     def _try_act(self, now: float) -> list[tuple[str, Message]]:
@@ -194,6 +202,9 @@ class AgentNode:
         t = tick.t_sim
         self._acted_tick = tick.tick
         self.counters.ticks += 1
+        for old in [j for j in self._expected_subgoals if j < tick.tick - 1]:
+            self._expected_subgoals.pop(old, None)
+            self._arrived_subgoals.pop(old, None)
         link_now = t if self.config.mode == "lockstep" else now
         for sg in self.downlink.due(link_now):
             if self._valid_subgoal(sg) and (self._held is None or sg.t_sim >= self._held.t_sim):
@@ -226,7 +237,8 @@ class AgentNode:
             max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
             max_accel=robot.max_accel_mps2, radius=robot.radius_m,
         )
-        return [(self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern)), (self.k_report, report)]
+        # the report first: it feeds the longer chain (agent -> workcell -> world)
+        return [(self.k_report, report), (self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern))]
 
     def _command(self, tick: int, v: float, omega: float, subgoal: tuple[float, float] | None,
                  pattern: int | None) -> VelocityCommand:

@@ -121,7 +121,9 @@ class WorkcellNode:
         if tick is None or tick.tick <= self._worked_tick:
             return False
         if self.config.mode == "lockstep":
-            return all(self._raw_tick.get(r, -1) >= tick.tick for r in tick.robots)
+            # everything of tick k, whatever order it arrived in: every report and every track
+            return all(self._raw_tick.get(r, -1) >= tick.tick for r in tick.robots) and all(
+                o in self._tracks and self._tracks[o].tick >= tick.tick for o in tick.obstacles)
         return True
 
     def _try_work(self, now: float) -> list[tuple[str, Message]]:
@@ -145,8 +147,12 @@ class WorkcellNode:
             self.age_max_s = max(self.age_max_s, age)
             self._age_est_s = age if self._age_est_s is None else (1 - AGE_EWMA) * self._age_est_s + AGE_EWMA * age
         out: list[tuple[str, Message]] = self._plan(t, tick) if self._robots else []
+        counts: dict[str, int] = {}
+        for _, m in out:
+            if isinstance(m, Subgoal):
+                counts[m.robot_id] = counts.get(m.robot_id, 0) + 1
         out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t,
-                                          t_wall=time.time(), tick=tick.tick)))
+                                          t_wall=time.time(), tick=tick.tick, subgoals=counts)))
         return out
 
     def effect_time(self, t: float, dt: float) -> float:
@@ -192,7 +198,7 @@ class WorkcellNode:
                 self.caused_by[d.target_id] = self.caused_by.get(d.target_id, 0) + 1
             sg = Subgoal(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(), robot_id=d.robot_id,
-                x=d.subgoal[0], y=d.subgoal[1], advised_speed=max(0.0, d.advised_speed_mps or 0.0),
+                tick=tick.tick, x=d.subgoal[0], y=d.subgoal[1], advised_speed=max(0.0, d.advised_speed_mps or 0.0),
                 valid_until=d.valid_until_s, target_id=d.target_id,
                 c_min=d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf,
                 indices={k: (v if not math.isnan(v) else math.inf) for k, v in d.c_now.items()},

@@ -44,25 +44,31 @@ def frame(n: AgentNode, k: int, workcell: bool = True, x: float = 3.0, y: float 
     return out
 
 
-def done(n: AgentNode, k: int):
-    return n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", t_sim=k * 0.1, tick=k), 0.0)
+def first(outputs, cls):
+    return next(m for _, m in outputs if isinstance(m, cls))
+
+
+def done(n: AgentNode, k: int, subgoals: dict | None = None):
+    msg = TickDone(sender="workcell", t_sim=k * 0.1, tick=k, subgoals=subgoals or {})
+    return n.on_message(keys.sim_key(CELL, "tick_done"), msg, 0.0)
 
 
 def subgoal(n: AgentNode, t: float, x: float = 1.0, y: float = 1.0, valid_until: float = 1.0, sender: str = "workcell",
             speed: float = 0.1):
     return n.on_message(keys.robot_key(CELL, "amr1", "subgoal"),
-                        Subgoal(sender=sender, t_sim=t, robot_id="amr1", x=x, y=y, advised_speed=speed,
-                                valid_until=valid_until), 0.0)
+                        Subgoal(sender=sender, t_sim=t, tick=round(t / 0.1), robot_id="amr1", x=x, y=y,
+                                advised_speed=speed, valid_until=valid_until), 0.0)
 
 
 def test_acts_on_tick_with_command_and_report() -> None:
     n = node()
     out = frame(n, 0)
-    assert [type(m) for _, m in out] == [VelocityCommand, RobotReport]
-    cmd = out[0][1]
+    assert sorted(type(m).__name__ for _, m in out) == ["RobotReport", "VelocityCommand"]
+    cmd = first(out, VelocityCommand)
     assert cmd.tick == 0 and cmd.v == pytest.approx(0.3) and cmd.subgoal is None
-    report = out[1][1]
-    assert report.goal == (3.0, 7.0) and report.mode == "goal" and out[1][0] == keys.robot_key(CELL, "amr1", "report")
+    report = first(out, RobotReport)
+    assert report.goal == (3.0, 7.0) and report.mode == "goal"
+    assert (keys.robot_key(CELL, "amr1", "report"), report) in out
 
 
 def test_lockstep_waits_for_workcell_tick_done() -> None:
@@ -70,8 +76,18 @@ def test_lockstep_waits_for_workcell_tick_done() -> None:
     frame(n, 0)
     assert frame(n, 1) == []  # TickDone 0 not yet seen
     out = done(n, 0)
-    assert [type(m) for _, m in out] == [VelocityCommand, RobotReport]
+    assert sorted(type(m).__name__ for _, m in out) == ["RobotReport", "VelocityCommand"]
     assert frame(n, 2, workcell=False) != []  # no workcell in the run: no wait
+
+
+def test_waits_for_the_subgoals_tick_done_announces() -> None:
+    """TickDone k says how many subgoals were sent for k; the agent waits for them (any order)."""
+    n = node()
+    frame(n, 0)
+    frame(n, 1)
+    assert done(n, 0, subgoals={"amr1": 1}) == []  # the subgoal is still on its way
+    out = subgoal(n, t=0.0, x=1.0, y=0.1)
+    assert first(out, VelocityCommand).subgoal == (1.0, 0.1)
 
 
 def test_subgoal_steers_and_caps_speed() -> None:
@@ -79,7 +95,7 @@ def test_subgoal_steers_and_caps_speed() -> None:
     frame(n, 0)
     subgoal(n, t=0.0, x=1.0, y=0.1, valid_until=0.25)
     frame(n, 1)
-    cmd = done(n, 0)[0][1]
+    cmd = first(done(n, 0), VelocityCommand)
     assert cmd.subgoal == (1.0, 0.1)
     assert cmd.v == pytest.approx(0.1)  # advised speed caps
     assert cmd.omega > 0  # subgoal to the left of a robot heading +y
@@ -91,7 +107,7 @@ def test_stale_subgoal_dropped() -> None:
     frame(n, 0)
     subgoal(n, t=0.0, valid_until=0.05)
     frame(n, 1)
-    cmd = done(n, 0)[0][1]
+    cmd = first(done(n, 0), VelocityCommand)
     assert cmd.subgoal is None  # valid_until 0.05 < t = 0.1: stale, dropped
     assert n.counters.subgoals_stale == 1
     assert cmd.v == pytest.approx(0.3)
@@ -103,7 +119,7 @@ def test_unknown_sender_and_far_outside_subgoals_dropped() -> None:
     subgoal(n, t=0.0, sender="intruder")
     subgoal(n, t=0.0, x=1e6, y=0.0)
     frame(n, 1)
-    cmd = done(n, 0)[0][1]
+    cmd = first(done(n, 0), VelocityCommand)
     assert cmd.subgoal is None
     assert n.counters.subgoals_unknown_sender == 1
     assert n.counters.subgoals_invalid == 1
@@ -117,7 +133,7 @@ def test_downlink_delay_applies_in_sim_time() -> None:
     applied = []
     for k in range(1, 5):
         frame(n, k)
-        applied.append(done(n, k - 1)[0][1].subgoal)
+        applied.append(first(done(n, k - 1), VelocityCommand).subgoal)
     assert applied == [None, None, (1.0, 1.0), (1.0, 1.0)]
     assert n.downlink.stats.delivered == 1
     assert n.downlink.stats.mean_delay_s == pytest.approx(0.3)
@@ -137,5 +153,5 @@ def test_realtime_watchdog_commands_zero() -> None:
     n._last_state_wall = 0.0
     assert n.on_timer(0.3) == []
     out = n.on_timer(0.6)
-    assert len(out) == 1 and out[0][1].v == 0.0
+    assert len(out) == 1 and first(out, VelocityCommand).v == 0.0
     assert n.on_timer(0.9) == []  # once, not every wake-up

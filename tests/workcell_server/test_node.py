@@ -83,3 +83,18 @@ def test_uplink_delay_ages_the_data_and_pushes_effect_time() -> None:
     assert stats["data_age_s"]["max"] >= 0.3 - 1e-9
     assert n.effect_time(1.0, 0.1) >= 1.3 - 1e-9
     assert stats["uplink"]["sent"] == 10 and stats["uplink"]["delivered"] <= 7
+
+
+def test_waits_for_every_track_of_the_tick_whatever_the_arrival_order() -> None:
+    n = make(planner=False)
+    assert n.on_message(keys.sim_key(CELL, "tick"), tick(0), 0.0) == []
+    assert n.on_message(keys.robot_key(CELL, "amr1", "report"), report(0, 1.0), 0.0) == []  # track 0 missing
+    out = n.on_message(keys.obstacle_key(CELL, "obs1"), track(0, 5.0), 0.0)
+    assert [type(m) for _, m in out] == [TickDone]
+
+
+def test_tick_done_counts_the_subgoals_sent() -> None:
+    n = make(planner=True)
+    out = feed(n, 0, robot_y=3.0, obs_y=4.5)
+    assert out[-1][1].subgoals == {"amr1": 1}
+    assert next(m for _, m in out if isinstance(m, Subgoal)).tick == 0
