@@ -23,11 +23,12 @@ import zenoh
 
 from protocol.codec import ProtocolError, decode, encode
 from protocol.keys import parse_key
-from protocol.messages import Message
+from protocol.messages import Heartbeat, Message
 
 log = logging.getLogger(__name__)
 Outputs = list[tuple[str, Message]]
 IDLE_WAKEUP_S = 0.1  # the loop checks the stop flag at least this often
+HEARTBEAT_S = 1.0  # [s] wall time between heartbeats
 _ALIVE = object()  # marker for liveliness events in the inbox
 
 
@@ -82,8 +83,12 @@ def run_node(
     alive_key: str,
     alive_pattern: str | None = None,
     clock: Callable[[], float] = time.monotonic,
+    heartbeat: tuple[str, str, str] | None = None,
 ) -> dict[str, Any]:
-    """Serve ``node`` until it is done or ``stop`` is set; returns transport counters."""
+    """Serve ``node`` until it is done or ``stop`` is set; returns transport counters.
+
+    ``heartbeat`` = (key, role, sender): publish a ``Heartbeat`` every ``HEARTBEAT_S`` seconds.
+    """
     inbox: queue.SimpleQueue[tuple[Any, str, Any]] = queue.SimpleQueue()
     bad = BadMessageCounter()
     bus = Bus(session)
@@ -103,9 +108,16 @@ def run_node(
         )
     token = session.liveliness().declare_token(alive_key)
     received = 0
+    next_beat = clock()
+    beats = 0
     try:
         bus.publish_all(node.start(clock()))
         while not stop.is_set() and not node.done:
+            if heartbeat is not None and clock() >= next_beat:
+                key, role, sender = heartbeat
+                beats += 1
+                bus.publish(key, Heartbeat(sender=sender, seq=beats, t_wall=time.time(), role=role))
+                next_beat = clock() + HEARTBEAT_S
             wake = node.next_wakeup()
             timeout = IDLE_WAKEUP_S if wake is None else min(IDLE_WAKEUP_S, max(0.0, wake - clock()))
             try:

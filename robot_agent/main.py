@@ -95,7 +95,8 @@ def main(argv: list[str] | None = None) -> int:
         with open_session(conf, "robot_agent") as session:
             log.info("robot %s up (planner %s, %s)", robot_id, planner.name, args.mode)
             transport = run_node(session, node, node.patterns(), stop,
-                                 keys.alive_key(args.cell, "agent", robot_id))
+                                 keys.alive_key(args.cell, "agent", robot_id),
+                                 heartbeat=(keys.heartbeat_key(args.cell, "agent", robot_id), "agent", node.sender))
     except ValueError as exc:
         log.error("%s", exc)
         return EXIT_FAILED

@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with open_session(conf, "workcell_server") as session:
             log.info("workcell up (%s, coordination %s)", args.mode, "off" if args.monitor_only else "on")
-            transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "workcell", "workcell"))
+            transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "workcell", "workcell"),
+                                 heartbeat=(keys.heartbeat_key(args.cell, "workcell", "workcell"), "workcell", node.sender))
     except ValueError as exc:
         log.error("%s", exc)
         return EXIT_FAILED

@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             log.info("world %s up (seed %d, %s), waiting for %d processes", scenario.name, seed, args.mode,
                      len(node.expected))
             transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "world", "world"),
+                                 heartbeat=(keys.heartbeat_key(args.cell, "world", "world"), "world", "world"),
                                  alive_pattern=keys.alive_pattern(args.cell))
     except ValueError as exc:
         log.error("%s", exc)

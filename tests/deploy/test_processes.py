@@ -11,7 +11,7 @@ import pytest
 from deploy.harness import free_port
 from protocol import keys
 from protocol.codec import decode, encode
-from protocol.messages import RobotState, SonarScan, Tick, VelocityCommand
+from protocol.messages import Heartbeat, RobotState, SonarScan, Tick, VelocityCommand
 from tests.support import wait_for
 
 pytestmark = pytest.mark.timeout(90)
@@ -71,8 +71,11 @@ def test_signals_end_each_process_within_2_s(procs, hub, which, sig) -> None:
     alive = hub.alive_queue(keys.alive_pattern("cell1"))
     argv = {"world_sim": ["table1"], "robot_agent": ["table1", "--planner", "direct"], "workcell_server": []}[which]
     role = {"world_sim": "world", "robot_agent": "agent", "workcell_server": "workcell"}[which]
+    beats = hub.queue(f"fms/cell1/heartbeat/{role}/*")
     p = procs.start("-m", which, *argv, "--connect", hub.endpoint)
     wait_for(alive, lambda e: e[1] and f"/alive/{role}/" in e[0])
+    _, payload = wait_for(beats, lambda e: True)
+    assert isinstance(decode(payload), Heartbeat)
     t0 = time.monotonic()
     p.send_signal(sig)
     p.communicate(timeout=5)
