@@ -2,8 +2,7 @@
 
 A node implements ``start()``, ``on_message(key, msg, now)``, ``on_alive(role, node_id, present,
 now)``, ``on_timer(now)``, ``next_wakeup()`` and ``done``; each returns a list of ``(key, message)``
-to publish. ``run_node`` wires one to a session: callbacks only enqueue raw samples, the main
-thread decodes, dispatches and publishes, so a node never runs inside a Zenoh callback and can be
+to publish. ``run_node`` wires one to a session; the node never touches Zenoh itself, so it can be
 tested with a list of events and no middleware.
 
     node = MyNode(...); stop = threading.Event()
@@ -13,7 +12,6 @@ tested with a list of events and no middleware.
 from __future__ import annotations
 
 import logging
-import queue
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -29,7 +27,6 @@ log = logging.getLogger(__name__)
 Outputs = list[tuple[str, Message]]
 IDLE_WAKEUP_S = 0.1  # the loop checks the stop flag at least this often
 HEARTBEAT_S = 1.0  # [s] wall time between heartbeats
-_ALIVE = object()  # marker for liveliness events in the inbox
 
 
 class Node(Protocol):
@@ -75,6 +72,49 @@ class Bus:
             self.publish(key, msg)
 
 
+class _Dispatcher:
+    """Feeds a node under one lock, from Zenoh's network thread (inline) or the main thread."""
+
+    def __init__(self, node: Node, bus: Bus, clock: Callable[[], float]) -> None:
+        self.node, self.bus, self.clock = node, bus, clock
+        self.lock = threading.Lock()
+        self.wake = threading.Event()  # set when the node is done or failed
+        self.bad = BadMessageCounter()
+        self.received = 0
+        self.error: BaseException | None = None
+
+    def _run(self, fn: Callable[[], Outputs]) -> None:
+        with self.lock:
+            if self.error is not None or self.node.done:
+                return
+            try:
+                self.bus.publish_all(fn())
+            except Exception as exc:  # a bug in the node: stop the process, don't hang it
+                log.exception("node failed")
+                self.error = exc
+            if self.error is not None or self.node.done:
+                self.wake.set()
+
+    def sample(self, key: str, payload: bytes) -> None:
+        self.received += 1
+        try:
+            msg = decode(payload)
+        except ProtocolError as err:
+            self.bad.record(key, err)
+            return
+        self._run(lambda: self.node.on_message(key, msg, self.clock()))
+
+    def alive(self, key: str, present: bool) -> None:
+        try:
+            parsed = parse_key(key)
+        except ValueError:
+            return
+        self._run(lambda: self.node.on_alive(parsed.role, parsed.entity, present, self.clock()))
+
+    def timer(self) -> None:
+        self._run(lambda: self.node.on_timer(self.clock()))
+
+
 def run_node(
     session: zenoh.Session,
     node: Node,
@@ -87,65 +127,58 @@ def run_node(
 ) -> dict[str, Any]:
     """Serve ``node`` until it is done or ``stop`` is set; returns transport counters.
 
-    ``heartbeat`` = (key, role, sender): publish a ``Heartbeat`` every ``HEARTBEAT_S`` seconds.
+    Samples are decoded and handed to the node right on Zenoh's network thread (one lock keeps
+    the node single-threaded; a client session has one link, so samples keep their send order),
+    which saves a thread hand-off per message; the main thread only runs timers and heartbeats
+    and waits for the end. ``heartbeat`` = (key, role, sender): a ``Heartbeat`` every
+    ``HEARTBEAT_S`` seconds.
     """
-    inbox: queue.SimpleQueue[tuple[Any, str, Any]] = queue.SimpleQueue()
-    bad = BadMessageCounter()
     bus = Bus(session)
-    def on_sample(sample: zenoh.Sample) -> None:  # runs on Zenoh's network thread: enqueue only
-        inbox.put((None, str(sample.key_expr), sample.payload.to_bytes()))
+    d = _Dispatcher(node, bus, clock)
 
-    # indirect=False: no extra Python thread per subscriber, so samples of one link reach the
-    # inbox in the order they were sent, across subscribers
+    def on_sample(sample: zenoh.Sample) -> None:
+        d.sample(str(sample.key_expr), sample.payload.to_bytes())
+
+    def on_alive(sample: zenoh.Sample) -> None:
+        d.alive(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+    # indirect=False: the callback runs on the network thread, not on a Python thread of its own
     subscribers = [session.declare_subscriber(p, zenoh.handlers.Callback(on_sample, indirect=False))
                    for p in patterns]
     liveliness_sub = None
     if alive_pattern is not None:
         liveliness_sub = session.liveliness().declare_subscriber(
-            alive_pattern,
-            lambda s: inbox.put((_ALIVE, str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
-            history=True,
-        )
+            alive_pattern, zenoh.handlers.Callback(on_alive, indirect=False), history=True)
     token = session.liveliness().declare_token(alive_key)
-    received = 0
     next_beat = clock()
     beats = 0
     try:
-        bus.publish_all(node.start(clock()))
-        while not stop.is_set() and not node.done:
-            if heartbeat is not None and clock() >= next_beat:
+        d._run(lambda: node.start(clock()))
+        while not stop.is_set() and not node.done and d.error is None:
+            now = clock()
+            if heartbeat is not None and now >= next_beat:
                 key, role, sender = heartbeat
                 beats += 1
-                bus.publish(key, Heartbeat(sender=sender, seq=beats, t_wall=time.time(), role=role))
-                next_beat = clock() + HEARTBEAT_S
-            wake = node.next_wakeup()
-            timeout = IDLE_WAKEUP_S if wake is None else min(IDLE_WAKEUP_S, max(0.0, wake - clock()))
-            try:
-                marker, key, payload = inbox.get(timeout=timeout)
-            except queue.Empty:
-                bus.publish_all(node.on_timer(clock()))
-                continue
-            now = clock()
-            if marker is _ALIVE:
-                try:
-                    parsed = parse_key(key)
-                except ValueError:
-                    continue
-                bus.publish_all(node.on_alive(parsed.role, parsed.entity, payload, now))
-                continue
-            received += 1
-            try:
-                msg = decode(payload)
-            except ProtocolError as err:
-                bad.record(key, err)
-                continue
-            bus.publish_all(node.on_message(key, msg, now))
+                with d.lock:
+                    bus.publish(key, Heartbeat(sender=sender, seq=beats, t_wall=time.time(), role=role))
+                next_beat = now + HEARTBEAT_S
+            with d.lock:
+                wake = node.next_wakeup()
             if wake is not None and clock() >= wake:
-                bus.publish_all(node.on_timer(clock()))
+                d.timer()
+                continue
+            timeout = IDLE_WAKEUP_S if wake is None else min(IDLE_WAKEUP_S, max(0.0, wake - clock()))
+            if heartbeat is not None:
+                timeout = min(timeout, max(0.0, next_beat - clock()))
+            d.wake.wait(timeout)
+            if wake is None or clock() >= wake:
+                d.timer()
     finally:
         token.undeclare()
         for sub in subscribers:
             sub.undeclare()
         if liveliness_sub is not None:
             liveliness_sub.undeclare()
-    return {"received": received, "published": bus.published, "bad_messages": bad.count}
+    if d.error is not None:
+        raise RuntimeError(f"node failed: {d.error!r}") from d.error
+    return {"received": d.received, "published": bus.published, "bad_messages": d.bad.count}
