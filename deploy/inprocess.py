@@ -120,7 +120,8 @@ def run_inprocess(
         "lower_bound_s": max(r["lower_bound_s"] for r in per),
         "min_clearance_m": min(r["min_clearance_m"] for r in per),
         "collisions": [dict(c, robot_id=rid) for rid, r in ws["robots"].items() for c in r["collisions"]],
-        "interventions": sum(r["interventions"] for r in per),
+        "interventions": sum(a.counters.subgoals_applied for a in agents.values()),
+        "intervention_ticks": sum(r["interventions"] for r in per),
         "robots": ws["robots"],
     }
     t = summary["time_to_goal_s"]

@@ -77,13 +77,19 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
         if sg:
             ax.plot([p[1] for p in sg], [p[2] for p in sg], ls="", marker="o", ms=4, mfc="none",
                     color="tab:orange", label="subgoal applied")
-    for ep in episodes:
+    for n, ep in enumerate(episodes):
         pts = tracks.get(("robot", ep.get("robot_id", "")), [])
         at = min(pts, key=lambda p: abs(p[0] - ep["t_s"]), default=None)
-        if at is not None:
-            ax.annotate(f"t={ep['t_s']:.1f}s: avoid {ep.get('obstacle_id') or '?'}", (at[1], at[2]),
-                        textcoords="offset points", xytext=(10, -12), fontsize=8, color="tab:orange",
-                        arrowprops={"arrowstyle": "-", "color": "tab:orange", "lw": 0.8})
+        if at is None:
+            continue
+        span = [p for p in pts if ep["t_s"] - 1e-9 <= p[0] <= ep.get("t_end_s", ep["t_s"]) + 1e-9]
+        ax.plot([p[1] for p in span], [p[2] for p in span], color="tab:orange", lw=5, alpha=0.35,
+                solid_capstyle="round", label="workcell guidance")
+        causes = ep.get("obstacles") or {ep.get("obstacle_id") or "?": 1}
+        label = ", ".join(sorted(causes, key=lambda k: -causes[k]))
+        ax.annotate(f"{n + 1}: t={ep['t_s']:.1f}-{ep.get('t_end_s', ep['t_s']):.1f}s avoid {label}", (at[1], at[2]),
+                    textcoords="offset points", xytext=(14, -14 - 11 * (n % 3)), fontsize=8, color="tab:orange",
+                    arrowprops={"arrowstyle": "-", "color": "tab:orange", "lw": 0.8})
     for col in collisions:
         ax.plot(col["x"], col["y"], marker="X", color="red", ms=14, ls="", label="collision")
     handles, labels = ax.get_legend_handles_labels()

@@ -60,7 +60,8 @@ def build_summary(out: Path, scenario: Scenario, processes: list[dict[str, Any]]
         "path_length_m": sum(r.get("path_length_m", 0.0) for r in per) if per else None,
         "min_clearance_m": min(clearances) if clearances else None,
         "collisions": collisions,
-        "interventions": sum(r.get("interventions", 0) for r in per),
+        "interventions": sum(int(a.get("subgoals_applied", 0)) for a in agents.values() if a),
+        "intervention_ticks": sum(r.get("interventions", 0) for r in per),
         "ticks": world.get("ticks", ws.get("ticks")),
         "late_commands": world.get("late_commands"),
         "wall_time_s": round(wall_time_s, 3),
@@ -71,7 +72,7 @@ def build_summary(out: Path, scenario: Scenario, processes: list[dict[str, Any]]
             "uplink": _link_total([(workcell or {}).get("uplink", {})]) if workcell else None,
             "downlink": _link_total([a.get("downlink", {}) for a in agents.values() if a]),
         },
-        "subgoals": {rid: {k: a.get(k) for k in ("subgoals_received", "subgoals_applied_ticks", "subgoals_stale",
+        "subgoals": {rid: {k: a.get(k) for k in ("subgoals_received", "subgoals_applied", "subgoals_applied_ticks", "subgoals_stale",
                                                   "subgoals_invalid", "subgoals_unknown_sender")}
                      for rid, a in agents.items() if a},
         "bad_messages": sum(int(x.get("bad_messages", 0)) for x in [world, workcell or {}, *agents.values()]),
@@ -103,13 +104,16 @@ def format_summary(s: dict[str, Any]) -> str:
         f"ratio {num(s.get('time_ratio'), '', '.3f')}), sim time {num(s['sim_time_s'], ' s', '.1f')}, "
         f"{s['ticks']} ticks in {num(s['wall_time_s'], ' s', '.1f')} wall",
         f"  path {num(s['path_length_m'], ' m')}, min clearance {num(s['min_clearance_m'], ' m', '.3f')}, "
-        f"collisions {len(s['collisions'])}, interventions {s['interventions']} ticks",
+        f"collisions {len(s['collisions'])}, interventions {s['interventions']} subgoals applied "
+        f"({s['intervention_ticks']} ticks)",
     ]
     for c in s["collisions"]:
         lines.append(f"  collision: {c.get('robot_id')} with {c.get('other_id')} at t={c.get('t'):.1f} s "
                      f"({c.get('x'):.2f}, {c.get('y'):.2f})")
     for ep in s.get("intervention_episodes") or []:
-        lines.append(f"  intervention: t={ep['t_s']:.1f} s {ep['robot_id']} around {ep['obstacle_id']}")
+        causes = ", ".join(f"{k} ({v})" for k, v in (ep.get("obstacles") or {}).items())
+        lines.append(f"  intervention: t={ep['t_s']:.1f}-{ep.get('t_end_s', ep['t_s']):.1f} s {ep['robot_id']}: "
+                     f"{ep.get('subgoals', 1)} subgoals, caused by {causes or ep.get('obstacle_id')}")
     link = s["link"]
     for d in ("uplink", "downlink"):
         st = link.get(d)

@@ -72,6 +72,7 @@ class AgentConfig:
 class AgentCounters:
     ticks: int = 0
     subgoals_received: int = 0
+    subgoals_applied: int = 0  # distinct subgoals that steered the robot
     subgoals_applied_ticks: int = 0
     subgoals_stale: int = 0
     subgoals_invalid: int = 0
@@ -106,6 +107,7 @@ class AgentNode:
         self._expected_subgoals: dict[int, int] = {}  # tick -> subgoals the workcell sent us then
         self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
+        self._held_counted = False
         self._last_state_wall = time.monotonic()
         self._stopped_by_watchdog = False
 
@@ -209,6 +211,7 @@ class AgentNode:
         for sg in self.downlink.due(link_now):
             if self._valid_subgoal(sg) and (self._held is None or sg.t_sim >= self._held.t_sim):
                 self._held = sg
+                self._held_counted = False
         if self._held is not None and self._held.valid_until < t:
             self.counters.subgoals_stale += 1
             self._held = None
@@ -228,6 +231,9 @@ class AgentNode:
             v, omega, pattern = 0.0, 0.0, None
         if subgoal is not None:
             self.counters.subgoals_applied_ticks += 1
+            if not self._held_counted:
+                self.counters.subgoals_applied += 1
+                self._held_counted = True
         sg_point = (subgoal.x, subgoal.y) if subgoal is not None else None
         mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
         report = RobotReport(

@@ -27,6 +27,7 @@ from workcell_server.collision_index import collision_index
 from workcell_server.planner import MoverView, RobotView
 
 log = logging.getLogger(__name__)
+EPISODE_GAP_S = 1.0  # [s] subgoals closer than this in time belong to one intervention episode
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
 
 
@@ -68,6 +69,7 @@ class WorkcellNode:
         self.caused_by: dict[str, int] = {}  # obstacle id -> subgoals sent against it
         self.events: list[dict[str, Any]] = []  # one per intervention episode start
         self._triggered: dict[str, bool] = {}
+        self._open_episode: dict[str, dict[str, Any]] = {}
         self.ticks = 0
         self.age_sum_s = 0.0
         self.age_max_s = 0.0
@@ -182,13 +184,10 @@ class WorkcellNode:
                     m.c_s, m.t_s, m.robot_id = float(c), t, d.robot_id
             active = self._robots[d.robot_id].mode != "done"
             fire = d.triggered and d.subgoal is not None and active
-            if fire and not self._triggered.get(d.robot_id, False):
-                log.info("t=%.1f s: guiding %s around %s (C=%.2f s)", t, d.robot_id, d.target_id,
-                         d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf)
-                self.events.append({"t_s": t, "robot_id": d.robot_id, "obstacle_id": d.target_id,
-                                    "c_s": _finite(d.c_now.get(d.target_id)) if d.target_id else None})
-            if not fire and self._triggered.get(d.robot_id, False):
-                log.info("t=%.1f s: %s released to its own target", t, d.robot_id)
+            if fire:
+                self._record_episode(t, d.robot_id, d.target_id, d.c_now.get(d.target_id) if d.target_id else None)
+            elif self._triggered.get(d.robot_id, False):
+                log.debug("t=%.1f s: %s released to its own target", t, d.robot_id)
             self._triggered[d.robot_id] = fire
             if not fire:
                 continue
@@ -205,6 +204,21 @@ class WorkcellNode:
             )
             out.append((keys.robot_key(self.config.cell, d.robot_id, "subgoal"), sg))
         return out
+
+    def _record_episode(self, t: float, robot_id: str, target: str | None, c: float | None) -> None:
+        """Group subgoals into episodes: a gap of more than EPISODE_GAP_S starts a new one."""
+        ep = self._open_episode.get(robot_id)
+        if ep is None or t - ep["t_end_s"] > EPISODE_GAP_S:
+            log.info("t=%.1f s: guiding %s around %s (C=%.2f s)", t, robot_id, target,
+                     c if c is not None else math.inf)
+            ep = {"t_s": t, "t_end_s": t, "robot_id": robot_id, "obstacle_id": target,
+                  "c_s": _finite(c), "obstacles": {}, "subgoals": 0}
+            self.events.append(ep)
+            self._open_episode[robot_id] = ep
+        ep["t_end_s"] = t
+        ep["subgoals"] += 1
+        if target:
+            ep["obstacles"][target] = ep["obstacles"].get(target, 0) + 1
 
     def _monitor(self, t: float, robots: list[RobotView], movers: list[MoverView]) -> None:
         """Collision indices only (no coordination): C for every robot against every mover/robot."""
