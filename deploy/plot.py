@@ -22,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from world_sim.scenario import Scenario  # noqa: E402
 
 TIME_MARK_S = 2.0  # [s] spacing of the time marks on the paths
+ROBOT_COLORS = ("k", "tab:blue", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 
 
 def read_trajectory(path: str | Path) -> list[dict[str, str]]:
@@ -63,16 +64,19 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
         ax.add_patch(plt.Circle((xs[-1], ys[-1]), radius, color=c, alpha=0.35))
         ax.annotate(oid, (xs[0], ys[0]), textcoords="offset points", xytext=(6, 6), fontsize=8, color=c)
         _time_marks(ax, pts, c)
-    for robot in scenario.robots:
+    for i, robot in enumerate(scenario.robots):
         pts = tracks.get(("robot", robot.id), [])
         if not pts:
             continue
         xs, ys = [p[1] for p in pts], [p[2] for p in pts]
-        ax.plot(xs, ys, color="k", lw=1.8, label=f"{robot.id} path")
-        _time_marks(ax, pts, "k", label_every=2)
+        rc = ROBOT_COLORS[i % len(ROBOT_COLORS)]
+        ax.plot(xs, ys, color=rc, lw=1.8, label=f"{robot.id} path")
+        _time_marks(ax, pts, rc, label_every=2)
         ax.plot(*robot.start, marker="s", color="tab:green", ms=9, ls="", label="start")
         ax.plot(*robot.goal, marker="*", color="tab:red", ms=14, ls="", label="goal")
-        ax.add_patch(plt.Circle((xs[-1], ys[-1]), robot.radius_m, fill=False, color="k", lw=1.0))
+        ax.add_patch(plt.Circle((xs[-1], ys[-1]), robot.radius_m, fill=False, color=rc, lw=1.0))
+        if len(scenario.robots) > 1:
+            ax.annotate(robot.id, robot.start, textcoords="offset points", xytext=(-8, 8), fontsize=8, color=rc)
         sg = subgoal_pts.get(robot.id, [])
         if sg:
             ax.plot([p[1] for p in sg], [p[2] for p in sg], ls="", marker="o", ms=4, mfc="none",

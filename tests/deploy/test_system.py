@@ -122,3 +122,15 @@ def test_bad_scenario_exits_2_with_one_line(procs, tmp_path) -> None:
 def test_bad_flag_exits_2(procs) -> None:
     code, text = run_deploy(procs, "table1", "--loss", "1.5")
     assert code == 2 and "--loss" in text
+
+
+def test_two_robots_through_the_processes(procs, tmp_path) -> None:
+    out = tmp_path / "two"
+    code, text = run_deploy(procs, "two_robots", "--out", str(out), "--no-map")
+    s = summary(out)
+    assert {p["name"] for p in s["processes"]} == {"world_sim", "robot_agent.amr1", "robot_agent.amr2",
+                                                   "workcell_server"}
+    assert set(s["robots"]) == {"amr1", "amr2"}
+    assert code == 0 and s["outcome"] == "reached", text
+    causes = {k for ep in s["intervention_episodes"] for k in ep["obstacles"]}
+    assert {"amr1", "amr2"} & causes  # each robot is a moving obstacle of the other
