@@ -87,3 +87,22 @@ def test_unreachable_router_is_a_clear_error(procs) -> None:
     p = procs.start("-m", "robot_agent", "table1", "--connect", f"tcp/127.0.0.1:{free_port()}")
     out, _ = p.communicate(timeout=30)
     assert p.returncode != 0 and "Zenoh" in out
+
+
+def test_zenoh_config_file(procs, hub, tmp_path) -> None:
+    conf = tmp_path / "agent.json5"
+    conf.write_text('{ mode: "client", connect: { endpoints: ["%s"] }, scouting: { multicast: { enabled: false } } }'
+                    % hub.endpoint)
+    alive = hub.alive_queue(keys.alive_pattern("cell1"))
+    p = procs.start("-m", "robot_agent", "table1", "--planner", "direct", "--zenoh-config", str(conf))
+    wait_for(alive, lambda e: e == (keys.alive_key("cell1", "agent", "amr1"), True))
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=5)
+    bad = tmp_path / "bad.json5"
+    bad.write_text("{ mode: ")
+    p = procs.start("-m", "robot_agent", "table1", "--zenoh-config", str(bad))
+    out, _ = p.communicate(timeout=10)
+    assert p.returncode == 2 and "bad.json5" in out
+    p = procs.start("-m", "robot_agent", "table1", "--zenoh-config", str(tmp_path / "missing.json5"))
+    out, _ = p.communicate(timeout=10)
+    assert p.returncode == 2 and "no such file" in out
