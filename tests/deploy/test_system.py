@@ -134,3 +134,18 @@ def test_two_robots_through_the_processes(procs, tmp_path) -> None:
     assert code == 0 and s["outcome"] == "reached", text
     causes = {k for ep in s["intervention_episodes"] for k in ep["obstacles"]}
     assert {"amr1", "amr2"} & causes  # each robot is a moving obstacle of the other
+
+
+def test_inprocess_runner_matches_the_processes(procs, tmp_path) -> None:
+    """deploy.inprocess wires the same node objects without Zenoh: same trajectory, byte for byte."""
+    from deploy.inprocess import run_inprocess
+    from world_sim.scenario import load_scenario
+    from world_sim.world import write_trajectory_csv
+
+    out = tmp_path / "p"
+    code, text = run_deploy(procs, "table1", "--planner", "direct", "--latency-ms", "100", "--loss", "0.2",
+                            "--seed", "3", "--no-map", "--out", str(out))
+    assert code in (0, 3, 4), text
+    r = run_inprocess(load_scenario("table1"), planner="direct", latency_ms=100, loss=0.2, seed=3)
+    write_trajectory_csv(r.world.trajectory_rows(), tmp_path / "inproc.csv")
+    assert (tmp_path / "inproc.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
