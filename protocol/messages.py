@@ -46,7 +46,7 @@ class Header(BaseModel):
 
 
 class Tick(Header):
-    """World -> all: a world tick is complete; its states, scans and tracks went out before it."""
+    """World -> all: a new world tick; every robot's state and scan of it went out before it."""
 
     type: Literal["tick"] = "tick"
     tick: Annotated[int, Field(ge=0)]

@@ -9,6 +9,9 @@ time; a robot whose command for the last tick is missing keeps its previous one 
 
     node = WorldNode(WorldNodeConfig(cell="cell1"), World(load_scenario("table1"), seed=0))
     outputs = node.start(now)   # waits for readiness, then frame 0
+
+A frame is, in this order: each robot's state and scan, the Tick (the agents can start), then each
+obstacle's track (the workcell waits for every track of the tick, so order does not matter).
 """
 
 from __future__ import annotations
@@ -170,14 +173,14 @@ class WorldNode:
             out.append((self._k_sonar[rid], SonarScan(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
                 ranges=tuple(float(r) for r in w.sonar(rid)))))
-        for o in w.obstacle_states():
-            out.append((self._k_track[o.id], ObstacleTrack(
-                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, obstacle_id=o.id, tick=k,
-                x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius=o.radius)))
         out.append((self._k_tick, Tick(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k, dt_s=self.scenario.dt_s,
             mode=self.config.mode, robots=self.robot_ids, obstacles=self.obstacle_ids,
             workcell=self.config.workcell, final=final)))
+        for o in w.obstacle_states():
+            out.append((self._k_track[o.id], ObstacleTrack(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, obstacle_id=o.id, tick=k,
+                x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius=o.radius)))
         return out
 
     def _apply(self, k: int) -> list[tuple[str, Message]]:

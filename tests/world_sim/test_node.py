@@ -15,6 +15,10 @@ def make(workcell: bool = True) -> WorldNode:
     return WorldNode(WorldNodeConfig(cell=CELL, workcell=workcell), World(load_scenario("table1"), seed=0))
 
 
+def tick_of(outputs) -> Tick:
+    return next(m for _, m in outputs if isinstance(m, Tick))
+
+
 def cmd(k: int) -> VelocityCommand:
     return VelocityCommand(sender="agent.amr1", t_sim=k * 0.1, robot_id="amr1", tick=k, v=0.3, omega=0.0)
 
@@ -25,8 +29,9 @@ def test_waits_for_every_process_then_sends_frame_in_order() -> None:
     assert n.on_alive("agent", "amr1", True, 0.0) == []
     out = n.on_alive("workcell", "workcell", True, 0.0)
     kinds = [type(m) for _, m in out]
-    assert kinds == [RobotState, SonarScan] + [ObstacleTrack] * 4 + [Tick]
-    assert out[-1][1].tick == 0 and out[-1][1].robots == ("amr1",) and out[-1][1].workcell
+    assert kinds == [RobotState, SonarScan, Tick] + [ObstacleTrack] * 4
+    tick = out[2][1]
+    assert tick.tick == 0 and tick.robots == ("amr1",) and tick.workcell
 
 
 def test_steps_only_with_command_and_tick_done() -> None:
@@ -36,7 +41,7 @@ def test_steps_only_with_command_and_tick_done() -> None:
     n.on_alive("workcell", "workcell", True, 0.0)
     assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0) == []
     out = n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", tick=0), 0.0)
-    assert out[-1][1].tick == 1
+    assert tick_of(out).tick == 1
     # a command for a wrong tick is ignored
     assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0) == []
     assert n.world.tick == 1
@@ -47,7 +52,7 @@ def test_no_workcell_steps_on_commands_alone() -> None:
     n.start(0.0)
     n.on_alive("agent", "amr1", True, 0.0)
     out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0)
-    assert out[-1][1].tick == 1
+    assert tick_of(out).tick == 1
 
 
 def test_process_going_away_mid_run_fails_the_run() -> None:
@@ -76,5 +81,4 @@ def test_run_ends_with_final_tick() -> None:
     while not n.done:
         out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(k), 0.0)
         k += 1
-    assert out[-1][1].final and n.world.summary()["outcome"] == "collision"
-    assert isinstance(out[-1][1], Tick)
+    assert tick_of(out).final and n.world.summary()["outcome"] == "collision"
