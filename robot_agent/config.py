@@ -136,6 +136,14 @@ class SpeedConfig(_Frozen):
     min_goal_speed_mps: NonNegative  # [m/s]
 
 
+class SubgoalConfig(_Frozen):
+    """How a held workcell subgoal is tracked (paper Sec. III: the robot avoids collision
+    "while trying to match the prescribed direction as closely as possible")."""
+
+    turn_gain_per_s: Positive  # [1/s] jog rate per rad of (prescribed direction + correction)
+    sector_speed: bool  # True: keep the speed-sector law; False: advised speed, brake law only
+
+
 class PlannerConfig(_Frozen):
     """The whole planner configuration, cross-checked on construction."""
 
@@ -146,6 +154,7 @@ class PlannerConfig(_Frozen):
     output: OutputConfig
     inference: InferenceConfig
     speed: SpeedConfig
+    subgoal: SubgoalConfig
 
     @model_validator(mode="after")
     def _consistent(self) -> PlannerConfig:

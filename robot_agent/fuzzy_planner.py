@@ -31,6 +31,7 @@ __all__ = ["FuzzyPlanner", "PlannerOutput", "sonar_angles"]
 
 _TWO_PI = 2.0 * math.pi
 _BEAM_TOL_RAD = 1e-6  # [rad] beam width match tolerance against the trained map
+_OPEN_STEP_RAD = math.radians(0.25)  # [rad] grid step of the open-space steering table
 
 
 def sonar_angles(count: int) -> np.ndarray:
@@ -93,6 +94,13 @@ class FuzzyPlanner:
             side > self._front)
         self._tie = cfg.safety.tie_break
         self._reach_margin = cfg.safety.reach_margin_m
+        # Open-space answer steer(phi, all sectors safe), tabulated over phi: the subgoal
+        # tracker keeps only the deviation the surroundings cause from it.
+        self._open_phi = np.arange(-math.pi, math.pi + _OPEN_STEP_RAD, _OPEN_STEP_RAD)
+        all_safe = np.ones(self.n_sectors)
+        self._open_steer = np.array([
+            infer(trapezoid(a, self._dr_mf), all_safe, self._relation, self._vertices,
+                  cfg.inference.aggregate)[0] for a in self._open_phi])
 
     @classmethod
     def from_package(
@@ -167,7 +175,10 @@ class FuzzyPlanner:
             target: Goal or the workcell's virtual subgoal ``(x, y)`` [m].
             max_speed_mps: Robot speed limit [m/s].
             max_turn_rate_radps: Robot turn-rate limit [rad/s].
-            speed_cap_mps: Advised speed from the workcell [m/s], caps the speed.
+            speed_cap_mps: Advised speed from the workcell [m/s]. Given only while a
+                workcell subgoal is held, so it also switches to subgoal tracking: jog rate
+                ``subgoal.turn_gain_per_s * (phi + steer - steer_open(phi))`` and (unless
+                ``subgoal.sector_speed``) the advised speed capped by the braking law.
             goal_distance_m: Distance to the final goal [m]; None = distance to ``target``.
         """
         r = np.asarray(ranges, dtype=np.float64)
@@ -177,9 +188,18 @@ class FuzzyPlanner:
         phi = (math.atan2(dy, dx) - pose[2] + math.pi) % _TWO_PI - math.pi
         mu_dr = trapezoid(phi, self._dr_mf)
         steer, _ = infer(mu_dr, safety, self._relation, self._vertices, self.cfg.inference.aggregate)
-        omega = self.cfg.output.turn_gain_per_s * steer
+        tracking = speed_cap_mps is not None
+        if tracking:
+            sg = self.cfg.subgoal
+            steer = phi + steer - float(np.interp(phi, self._open_phi, self._open_steer))
+            omega = sg.turn_gain_per_s * steer
+        else:
+            omega = self.cfg.output.turn_gain_per_s * steer
         omega = max(-max_turn_rate_radps, min(max_turn_rate_radps, omega))
-        frac = sector_speed_fraction(steer, self._speed_mf, self._speed_of(depth))
+        if tracking and not self.cfg.subgoal.sector_speed:
+            frac = 1.0
+        else:
+            frac = sector_speed_fraction(steer, self._speed_mf, self._speed_of(depth))
         limit = max_speed_mps if speed_cap_mps is None else min(max_speed_mps, speed_cap_mps)
         to_goal = dist if goal_distance_m is None else goal_distance_m
         s = self.cfg.speed

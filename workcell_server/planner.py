@@ -111,6 +111,8 @@ class WorkcellPlanner:
             speed_change_tol_mps=config.speed_change_tol_mps,
             prune=prune,
         )
+        # robot id -> (obstacle id, turn side +1/-1) of the running avoidance episode
+        self._commit: dict[str, tuple[str, int]] = {}
 
     def decide(
         self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float
@@ -165,11 +167,24 @@ class WorkcellPlanner:
 
         decisions_data = {}
         trig = np.flatnonzero(triggered)
+        for k in np.flatnonzero(~triggered).tolist():
+            self._commit.pop(robots[k].id, None)
         if trig.size:
+            side = np.zeros(trig.size)
+            if cfg.commit_side:
+                for n, k in enumerate(trig.tolist()):
+                    held = self._commit.get(robots[k].id)
+                    if held is not None and held[0] == ids[target[k]]:
+                        side[n] = held[1]
             decisions_data = self._search(
                 robots, trig, r_x, r_y, r_th, r_v, a_x, a_y, a_th, a_v, a_w, c_now, target,
-                self_idx, t_effect_s,
+                self_idx, t_effect_s, side,
             )
+            for k, d in decisions_data.items():
+                rid, tid = robots[k].id, ids[target[k]]
+                held = self._commit.get(rid)
+                if (held is None or held[0] != tid) and abs(d["w"]) > 0.0:
+                    self._commit[rid] = (tid, 1 if d["w"] > 0.0 else -1)
 
         ages = dict(zip(ids, np.concatenate([m_age, r_age]).tolist(), strict=True))
         c_rows = c_now.tolist()
@@ -200,7 +215,7 @@ class WorkcellPlanner:
 
     def _search(
         self, robots, trig, r_x, r_y, r_th, r_v, a_x, a_y, a_th, a_v, a_w, c_now, target,
-        self_idx, t_effect_s,
+        self_idx, t_effect_s, side,
     ) -> dict[int, dict]:
         """Run the vectorized search for the triggered robot rows ``trig``."""
         cfg = self.config
@@ -218,6 +233,7 @@ class WorkcellPlanner:
         res = search_controls(
             RobotArrays(r_x[trig], r_y[trig], r_th[trig], r_v[trig]),
             v_c, w_c, tracks, c_now[trig], target[trig], self_idx[trig], self._params,
+            side if cfg.commit_side else None,
         )
         goals = np.array([r.goal for r in sel], dtype=np.float64).reshape(-1, 2)
         sub = virtual_subgoal(

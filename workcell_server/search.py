@@ -188,6 +188,7 @@ def search_controls(
     target: np.ndarray,
     self_idx: np.ndarray,
     params: SearchParams,
+    side: np.ndarray | None = None,
 ) -> SearchResult:
     """Pick, per robot, the control that raises C_i with the least speed change and max cost.
 
@@ -203,6 +204,8 @@ def search_controls(
         tracks: agent tracks (A, N); c_now: (T, A) raw C_j(t) (self column is ignored).
         target: (T,) column i of the smallest C; self_idx: (T,) the robot's own column.
         params: search scalars.
+        side: (T,) turn side the robot is committed to (+1 left, -1 right, 0 none): valid
+            candidates turning the other way are dropped while any valid one is left.
     """
     t_rows = v_c.shape[0]
     rows = np.arange(t_rows)
@@ -234,6 +237,10 @@ def search_controls(
 
     ci_new, ci_old = c_new[..., 0], c_old[:, :1]
     valid = ci_new > ci_old
+    if side is not None:
+        same = (side[:, None] == 0) | (w_c * side[:, None] >= 0.0)
+        on_side = valid & same
+        valid = np.where(on_side.any(axis=1, keepdims=True), on_side, valid)
     d_v = np.abs(v_c - robots.v[:, None])
     min_dv = np.where(valid, d_v, np.inf).min(axis=1, keepdims=True)
     keep = valid & (d_v <= min_dv + params.speed_change_tol_mps + DV_EPS_MPS)

@@ -88,3 +88,13 @@ speed:
   goal_decel_mps2: 0.4        # v <= sqrt(2 a d_goal) near the final goal [m/s^2]
   goal_stop_m: 0.03           # distance short of the goal where the speed law reaches 0 [m]
   min_goal_speed_mps: 0.03    # creep speed kept until inside goal_stop_m [m/s]
+
+# Tracking a workcell subgoal (while one is held; the agent then passes speed_cap_mps). The
+# dead-reckoning input is the direction phi to the subgoal; the fuzzy inference is run as
+# always and its deviation from the open-space answer, correction = steer(phi, safeties) -
+# steer(phi, all safe), is what the static surroundings ask for. The jog rate is
+# turn_gain_per_s * (phi + correction): the prescribed direction is matched crisply in the
+# open and bent by the onboard avoidance near walls.
+subgoal:
+  turn_gain_per_s: 3.0        # [1/s]
+  sector_speed: false         # false: the advised speed, capped by the braking law only

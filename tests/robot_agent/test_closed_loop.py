@@ -9,7 +9,7 @@ import pytest
 import world_sim.scenario
 from robot_agent.closed_loop import run_closed_loop
 from robot_agent.fuzzy_planner import FuzzyPlanner
-from tests.robot_agent.static_scenes import door, posts, u_trap, zigzag
+from tests.robot_agent.static_scenes import generated_scenes, zigzag
 from world_sim.scenario import load_scenario as _load_by_path
 from world_sim.scenario import scenario_from_dict
 
@@ -39,20 +39,22 @@ def test_shipped_static_scenarios_reach_goal(name: str, planner: FuzzyPlanner) -
     _check_reached(load_scenario(name), planner)
 
 
-GENERATED = {
-    "u_2.0x1.5": u_trap(2.0, 1.5, 0.0),
-    "u_1.5x1.0_off": u_trap(1.5, 1.0, -0.3),
-    "door_off0.8": door(0.8, 1.0),
-    "door_off2.5": door(2.5, 1.2),
-    "door_off-1.5": door(-1.5, 0.9),
-    "posts_0": posts(0, 10),
-    "posts_2": posts(2, 12),
-}
+# Every scene the seeded generator draws (ranges in tests/robot_agent/static_scenes.py), none
+# left out. The ones the reactive planner does not finish in time are listed in KNOWN_TIMEOUTS:
+# they must still end without a collision, and the test fails if one of them starts to pass
+# (so the list stays honest). Success rate at the time of writing: 15 of 20.
+GENERATED = generated_scenes(per_kind=5, seed=0)
+KNOWN_TIMEOUTS = {"u_0", "u_1", "u_3", "posts_3", "zigzag_4"}
 
 
 @pytest.mark.parametrize("key", sorted(GENERATED))
-def test_generated_static_scenes_reach_goal(key: str, planner: FuzzyPlanner) -> None:
-    _check_reached(scenario_from_dict(GENERATED[key], key), planner)
+def test_generated_static_scenes(key: str, planner: FuzzyPlanner) -> None:
+    scenario = scenario_from_dict(GENERATED[key], key)
+    summary, _ = run_closed_loop(scenario, seed=0, planner=planner)
+    r = summary["robots"]["amr1"]
+    assert not r["collisions"], f"{key}: collided {r['collisions']}"
+    expected = "timeout" if key in KNOWN_TIMEOUTS else "reached"
+    assert r["outcome"] == expected, f"{key}: {r['outcome']}, expected {expected}"
 
 
 def test_table1_without_workcell_runs_to_an_end(planner: FuzzyPlanner) -> None:

@@ -1,16 +1,22 @@
 # Workcell computer planner parameters (SI units: m, s, rad). Loaded by
 # workcell_server.config.load_workcell_config(); every field is validated at start-up.
-# The defaults were chosen with workcell_server.closed_loop (heading-gain 5 1/s agent) on
-# table1, head_on, crossing, crossing_both_sides and patrol_corridor, each with 0 s and 0.2 s
-# report delay: C_t = 7 s is the only value of 3..10 s with no collision with a moving
-# obstacle in any of those runs (3-5 s hit crossing obstacles, 8-10 s too under delay, or
-# are slow: table1 34 s at 10 s); table1 takes 24.4-25.2 s (bound 23 s, limit 26.45 s) with
-# 0.52-0.75 m clearance. patrol_corridor still hits the corridor wall at C_t >= 6 s: walls
-# are the robot's own (Sec. II) job, the workcell planner does not know them.
+# C_t was chosen in closed loop with the real fuzzy onboard planner (deploy.inprocess):
+# shipped table1, head_on, crossing, crossing_both_sides, patrol_corridor plus 20 generated
+# moving scenes (tests/workcell_server/moving_scenes.py), seeds 0-4, clean link and 200 +- 50 ms
+# latency with 10 % loss: 250 runs per value.
+#   C_t [s]   clean reached / collisions   impaired reached / collisions   table1 time ratio
+#   3         115 / 10                     115 / 10                        1.24-1.26
+#   4         125 / 0                      125 / 0                         1.204
+#   5         125 / 0                      123 / 2                         1.18
+#   6         125 / 0                      122 / 3                         1.135
+#   7         (3 seeds) 9 collisions in 150 runs, mostly patrol corridors  1.126
+# C_t = 4 s is the only value without a collision; larger values start the avoidance earlier
+# (table1 faster) but in a corridor the workcell, which does not know the walls, then steers
+# the robot into the narrow lane beside the patrolling AGV.
 
 # [s] C_t: the workcell starts coordinating a robot when its smallest approaching
 # collision index C_i(t) drops below this value.
-c_threshold_s: 7.0
+c_threshold_s: 4.0
 
 # [s] collision indices are capped here (inf -> cap) so relative costs stay finite.
 c_cap_s: 100.0
@@ -44,3 +50,8 @@ subgoal_direction: heading
 
 # [s] how long a subgoal stays valid after the time it takes effect.
 valid_for_s: 0.3
+
+# keep turning to the side first chosen against the same obstacle while the episode lasts
+# (the two mirror turns of a head-on meeting are nearly tied; flipping between them under
+# link delay makes the robot weave into the obstacle).
+commit_side: true
