@@ -2,6 +2,10 @@
 
     python -m deploy run table1                      # the paper's Table I, all three processes
     python -m deploy run u_trap --no-workcell --planner fuzzy --out runs/u
+    python -m deploy run table1 --workcell-strategy vo --record runs/vo.mcap   # VO baseline, recorded
+    python -m deploy replay runs/vo.mcap --out runs/vo-replay                  # map.png from the recording
+    python -m deploy sweep table1 --latency-ms 0,200 --loss 0,0.1 --seeds 3 --jobs 2 --out runs/sw
+    python -m deploy report runs/sw                                            # runs/sw/report.md
 """
 
 from __future__ import annotations
@@ -17,10 +21,14 @@ from pathlib import Path
 
 from deploy.harness import RunOptions, run
 from deploy.plot import draw_map, read_trajectory
+from deploy.replay import replay
+from deploy.report import add_report_parser, cmd_report
 from deploy.summary import build_summary, format_summary
+from deploy.sweep import add_sweep_parser, cmd_sweep
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv
 from protocol.session import install_stop_signals
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
+from workcell_server.main import DEFAULT_STRATEGY, STRATEGIES
 from world_sim.scenario import ScenarioError, list_scenarios, load_scenario
 
 log = logging.getLogger("deploy")
@@ -56,12 +64,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
     r.add_argument("--no-workcell", action="store_true", help="run without the workcell computer")
     r.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")
+    r.add_argument("--workcell-strategy", choices=STRATEGIES, default=DEFAULT_STRATEGY,
+                   help="workcell decision rule: the paper's search or the velocity-obstacle baseline")
+    r.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
+                   help="record every bus message (JSON, sim-time stamps) into an MCAP file")
     r.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
     r.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
     r.add_argument("--cell", default="cell1", help="workcell name used in every key")
     r.add_argument("--no-map", action="store_true", help="skip drawing map.png")
     r.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
     add_link_args(r)
+    rp = sub.add_parser("replay", help="redraw map.png from an MCAP recording alone")
+    rp.add_argument("recording", type=Path, help="FILE.mcap written by run/sweep --record")
+    rp.add_argument("--out", type=Path, required=True, help="output folder for map.png and trajectory.csv")
+    add_sweep_parser(sub)
+    add_report_parser(sub)
     return p
 
 
@@ -74,23 +91,32 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
     wc_argv = [] if args.horizon is None else ["--horizon", str(args.horizon)]
+    wc_argv += ["--strategy", args.workcell_strategy]
+    options = {"seed": args.seed if args.seed is not None else scenario.seed, "mode": args.mode,
+               "planner": args.planner, "workcell": not args.no_workcell,
+               "workcell_strategy": None if args.no_workcell else args.workcell_strategy,
+               "latency_ms": args.latency_ms, "jitter_ms": args.jitter_ms, "loss": args.loss,
+               "horizon": args.horizon}
     opts = RunOptions(scenario=scenario, scenario_arg=scenario_arg, out=out, mode=args.mode, speed=args.speed,
                       planner=args.planner, workcell=not args.no_workcell, seed=args.seed,
-                      link_argv=link_argv(args), workcell_argv=wc_argv, cell=args.cell, quiet=args.quiet)
+                      link_argv=link_argv(args), workcell_argv=wc_argv, cell=args.cell, quiet=args.quiet,
+                      record=args.record, record_metadata=options)
     stop = threading.Event()
     install_stop_signals(stop)
     result = run(opts, stop)
-    options = {"seed": args.seed if args.seed is not None else scenario.seed, "mode": args.mode,
-               "planner": args.planner, "workcell": not args.no_workcell, "latency_ms": args.latency_ms,
-               "jitter_ms": args.jitter_ms, "loss": args.loss, "horizon": args.horizon}
     summary = build_summary(out, scenario, result.processes, result.wall_time_s, result.failure, options)
+    summary["workcell_strategy"] = options["workcell_strategy"]
     summary["ready_s"] = result.ready_s
+    if result.recording is not None:
+        summary["recording"] = {k: result.recording[k] for k in ("path", "messages", "bad_messages")}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     if not args.no_map and (out / "trajectory.csv").exists():
         draw_map(scenario, read_trajectory(out / "trajectory.csv"), out / "map.png",
                  collisions=summary["collisions"], episodes=summary.get("intervention_episodes") or [])
     print(format_summary(summary))
     print(f"  results in {out}/ (summary.json, trajectory.csv{', map.png' if not args.no_map else ''}, logs/)")
+    if result.recording is not None:
+        print(f"  recorded {result.recording['messages']} messages to {args.record}")
     if result.failure == "interrupted":
         return 130
     return result.exit_code if result.failure is None else EXIT_FAILED
@@ -99,8 +125,24 @@ def cmd_run(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s deploy[%(process)d] %(levelname)s: %(message)s")
     args = build_parser().parse_args(argv)
-    if args.quiet:
+    if getattr(args, "quiet", False):
         logging.getLogger().setLevel(logging.WARNING)
     if args.command == "run":
         return cmd_run(args)
+    if args.command == "replay":
+        return cmd_replay(args)
+    if args.command == "sweep":
+        return cmd_sweep(args)
+    if args.command == "report":
+        return cmd_report(args)
     return EXIT_USAGE
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    try:
+        path = replay(args.recording, args.out)
+    except (OSError, ValueError) as exc:
+        print(f"deploy replay: {args.recording}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    print(f"map redrawn from {args.recording} -> {path}")
+    return 0

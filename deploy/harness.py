@@ -4,7 +4,8 @@ separate OS processes over Zenoh on a free loopback port; readiness by livelines
 The harness opens the hub (a Zenoh router listening on ``tcp/127.0.0.1:<free port>``) before any
 child starts, so children connect at once; it watches every child's liveliness token, reports
 readiness, waits for the world to finish and stops every child, also on Ctrl-C or when a child
-dies (naming it, with the tail of its log).
+dies (naming it, with the tail of its log). With ``record`` set, the hub also records every bus
+message into an MCAP file (deploy.record).
 
     result = run(RunOptions(scenario="table1", out=Path("runs/t1")))
     result.exit_code, result.summary["outcome"]
@@ -25,6 +26,7 @@ from typing import Any
 import zenoh
 
 from deploy.procs import ProcessGroup
+from deploy.record import BusRecorder
 from protocol import keys
 from protocol.cli import EXIT_FAILED
 from protocol.keys import parse_key
@@ -50,6 +52,8 @@ class RunOptions:
     workcell_argv: list[str] = field(default_factory=list)
     cell: str = "cell1"
     quiet: bool = False
+    record: Path | None = None  # MCAP file to record every bus message into
+    record_metadata: dict[str, Any] = field(default_factory=dict)  # run options stored in the recording
 
 
 @dataclass
@@ -59,6 +63,7 @@ class RunResult:
     processes: list[dict[str, Any]]
     wall_time_s: float
     ready_s: float | None
+    recording: dict[str, Any] | None = None  # BusRecorder.close() counts when recorded
 
 
 def free_port() -> int:
@@ -118,7 +123,12 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     failure: str | None = None
     ready_s: float | None = None
     exit_code = EXIT_FAILED
+    recorder: BusRecorder | None = None
+    recording: dict[str, Any] | None = None
     try:
+        if opts.record is not None:  # subscribed before any child starts: nothing is missed
+            recorder = BusRecorder(opts.record, opts.scenario, opts.record_metadata)
+            recorder.attach(hub, opts.cell)
         def on_alive(sample: zenoh.Sample) -> None:
             try:
                 pk = parse_key(str(sample.key_expr))
@@ -180,7 +190,9 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
             processes = [{"name": c.name, "pid": c.pid, "exit_code": c.popen.returncode} for c in group.children]
         alive_sub.undeclare()
     finally:
+        if recorder is not None:
+            recording = recorder.close()
         hub.close()
     if failure is not None:
         exit_code = EXIT_FAILED
-    return RunResult(exit_code, failure, processes, time.monotonic() - t0, ready_s)
+    return RunResult(exit_code, failure, processes, time.monotonic() - t0, ready_s, recording)

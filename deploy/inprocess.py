@@ -65,10 +65,14 @@ def run_inprocess(
     loss: float = 0.0,
     burst: BurstLoss | None = None,
     workcell_config: WorkcellConfig | None = None,
+    workcell_strategy: str = "paper",
     cell: str = "cell1",
     wire: bool = True,
 ) -> InprocessResult:
-    """Run to the end in lockstep; ``wire`` passes every message through the codec as on the bus."""
+    """Run to the end in lockstep; ``wire`` passes every message through the codec as on the bus.
+
+    ``workcell_strategy`` is the workcell's decision rule: ``"paper"`` or ``"vo"``.
+    """
     seed = scenario.seed if seed is None else seed
     world = World(scenario, seed=seed)
     wnode = WorldNode(WorldNodeConfig(cell=cell, workcell=workcell), world)
@@ -85,7 +89,7 @@ def run_inprocess(
     if workcell:
         up = LinkImpairment(latency_ms, jitter_ms, loss, burst, link_seed(seed))
         wc = WorkcellNode(WorkcellNodeConfig(cell=cell, uplink=up),
-                          _LazyPlanner(workcell_config or load_workcell_config()))
+                          _LazyPlanner(workcell_config or load_workcell_config(), workcell_strategy))
     nodes: list[Any] = [wnode, *agents.values()] + ([wc] if wc is not None else [])
     routes = [(n, n.patterns()) for n in nodes]
     queue: deque[tuple[str, Any]] = deque()

@@ -11,6 +11,8 @@ import logging
 import threading
 from pathlib import Path
 
+from pydantic import ValidationError
+
 from protocol import keys
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
 from protocol.runtime import run_node
@@ -24,8 +26,11 @@ from protocol.session import (
 from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
 from workcell_server.planner import WorkcellPlanner
+from workcell_server.vo import VOConfig, VOPlanner
 
 log = logging.getLogger("workcell_server")
+STRATEGIES = ("paper", "vo")  # the paper's collision-index search, or the velocity-obstacle baseline
+DEFAULT_STRATEGY = "paper"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,6 +40,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, help="workcell planner YAML (default: the shipped one)")
     p.add_argument("--horizon", type=int, help="control periods each candidate is evaluated over (1 = the paper)")
     p.add_argument("--c-threshold", type=float, help="collision-index threshold C_t [s]")
+    p.add_argument("--strategy", choices=STRATEGIES, default=DEFAULT_STRATEGY,
+                   help="decision rule: the paper's collision-index search or the velocity-obstacle baseline")
+    p.add_argument("--vo-horizon", type=float, help="[s] velocity-obstacle time horizon (--strategy vo)")
+    p.add_argument("--vo-margin", type=float, help="[m] velocity-obstacle radius margin (--strategy vo)")
     p.add_argument("--monitor-only", action="store_true", help="compute collision indices, send no subgoals")
     p.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, help="write workcell.json (indices, interventions, link) here on exit")
@@ -45,16 +54,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 class _LazyPlanner:
-    """Builds the planner on the first decision, once the world's dt is known."""
+    """Builds the planner of ``strategy`` on the first decision, once the world's dt is known."""
 
-    def __init__(self, config) -> None:
+    def __init__(self, config, strategy: str = DEFAULT_STRATEGY, vo_config: VOConfig | None = None) -> None:
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
         self.config = config
-        self._planners: dict[float, WorkcellPlanner] = {}
+        self.strategy = strategy
+        self.vo_config = vo_config or VOConfig()
+        self._planners: dict[float, WorkcellPlanner | VOPlanner] = {}
 
     def decide(self, robots, movers, t_effect_s, dt_s):
         planner = self._planners.get(dt_s)
         if planner is None:
-            planner = self._planners[dt_s] = WorkcellPlanner(self.config, dt_s)
+            planner = (WorkcellPlanner(self.config, dt_s) if self.strategy == "paper"
+                       else VOPlanner(self.config, dt_s, self.vo_config))
+            self._planners[dt_s] = planner
         return planner.decide(robots, movers, t_effect_s)
 
 
@@ -70,23 +85,32 @@ def main(argv: list[str] | None = None) -> int:
             updates["c_threshold_s"] = args.c_threshold
         if updates:
             config = type(config).model_validate({**config.model_dump(), **updates})
+        vo_updates = {k: v for k, v in (("time_horizon_s", args.vo_horizon), ("margin_m", args.vo_margin))
+                      if v is not None}
+        try:
+            vo_config = VOConfig.model_validate(vo_updates)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[str(err["loc"][0])]
+            raise ValueError(f"{flag}: {err['msg']}") from None
         conf = make_config(args)
     except (WorkcellConfigError, ValueError) as exc:
         print(f"workcell_server: {str(exc).splitlines()[0]}")
         return EXIT_USAGE
     node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
-    node = WorkcellNode(node_conf, None if args.monitor_only else _LazyPlanner(config))
+    node = WorkcellNode(node_conf, None if args.monitor_only else _LazyPlanner(config, args.strategy, vo_config))
     stop = threading.Event()
     install_stop_signals(stop)
     try:
         with open_session(conf, "workcell_server") as session:
-            log.info("workcell up (%s, coordination %s)", args.mode, "off" if args.monitor_only else "on")
+            log.info("workcell up (%s, coordination %s, strategy %s)", args.mode,
+                     "off" if args.monitor_only else "on", args.strategy)
             transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "workcell", "workcell"),
                                  heartbeat=(keys.heartbeat_key(args.cell, "workcell", "workcell"), "workcell", node.sender))
     except ValueError as exc:
         log.error("%s", exc)
         return EXIT_FAILED
-    stats = {**node.stats(), **transport}
+    stats = {**node.stats(), **transport, "strategy": args.strategy}
     log.info("done after %d ticks; subgoals sent %s", stats["ticks"], stats["subgoals_sent"])
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -91,8 +91,7 @@ def test_unreachable_router_is_a_clear_error(procs) -> None:
 
 def test_zenoh_config_file(procs, hub, tmp_path) -> None:
     conf = tmp_path / "agent.json5"
-    conf.write_text('{ mode: "client", connect: { endpoints: ["%s"] }, scouting: { multicast: { enabled: false } } }'
-                    % hub.endpoint)
+    conf.write_text(f'{{ mode: "client", connect: {{ endpoints: ["{hub.endpoint}"] }}, scouting: {{ multicast: {{ enabled: false }} }} }}')
     alive = hub.alive_queue(keys.alive_pattern("cell1"))
     p = procs.start("-m", "robot_agent", "table1", "--planner", "direct", "--zenoh-config", str(conf))
     wait_for(alive, lambda e: e == (keys.alive_key("cell1", "agent", "amr1"), True))

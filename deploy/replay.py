@@ -1,0 +1,97 @@
+"""Redraw a run's location map from its MCAP recording alone.
+
+The trajectory is rebuilt from the messages: ``RobotState`` (robot poses per tick),
+``ObstacleTrack`` (obstacle positions per tick) and ``VelocityCommand`` (the subgoal the agent
+applied with its command for tick k, which shows on the pose of tick k + 1, as in
+trajectory.csv); intervention episodes from ``Subgoal`` messages (grouped like the workcell
+does); collisions from the first ``RobotState`` with status ``collision``.
+The scenario comes from the recording's attachment.
+
+    python -m deploy replay runs/t1/bus.mcap --out runs/t1-replay   # map.png, trajectory.csv
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+from deploy.plot import draw_map
+from deploy.record import Recording, read_recording
+from protocol.messages import ObstacleTrack, RobotState, Subgoal, VelocityCommand
+from workcell_server.node import EPISODE_GAP_S
+
+TRAJECTORY_FIELDS = ("tick", "t", "kind", "id", "x", "y", "theta", "v", "subgoal_x", "subgoal_y", "status")
+
+
+def trajectory_from_recording(rec: Recording) -> list[dict[str, Any]]:
+    """Rows like trajectory.csv's (tick, t, kind, id, x, y, theta, v, subgoal_x/_y, status)."""
+    applied: dict[tuple[str, int], tuple[float, float]] = {}
+    for _, m in rec.messages:
+        if isinstance(m, VelocityCommand) and m.subgoal is not None:
+            applied[(m.robot_id, m.tick + 1)] = m.subgoal
+    rows: dict[tuple[int, str, str], dict[str, Any]] = {}
+    for _, m in rec.messages:
+        if isinstance(m, RobotState):
+            sg = applied.get((m.robot_id, m.tick))
+            rows[(m.tick, "robot", m.robot_id)] = {
+                "tick": m.tick, "t": m.t_sim, "kind": "robot", "id": m.robot_id, "x": m.x, "y": m.y,
+                "theta": m.theta, "v": m.v, "subgoal_x": "" if sg is None else sg[0],
+                "subgoal_y": "" if sg is None else sg[1], "status": m.status}
+        elif isinstance(m, ObstacleTrack):
+            rows[(m.tick, "obstacle", m.obstacle_id)] = {
+                "tick": m.tick, "t": m.t_sim, "kind": "obstacle", "id": m.obstacle_id, "x": m.x, "y": m.y,
+                "theta": math.atan2(m.vy, m.vx), "v": math.hypot(m.vx, m.vy), "subgoal_x": "",
+                "subgoal_y": "", "status": ""}
+    order = {"robot": 0, "obstacle": 1}
+    return [rows[k] for k in sorted(rows, key=lambda k: (k[0], order[k[1]]))]
+
+
+def episodes_from_recording(rec: Recording) -> list[dict[str, Any]]:
+    """Intervention episodes as the workcell groups them: per robot, subgoals less than
+    EPISODE_GAP_S apart form one episode (start, end, subgoals per obstacle)."""
+    subgoals = sorted((m for _, m in rec.messages if isinstance(m, Subgoal)), key=lambda m: (m.t_sim, m.seq))
+    open_ep: dict[str, dict[str, Any]] = {}
+    out = []
+    for sg in subgoals:
+        ep = open_ep.get(sg.robot_id)
+        if ep is None or sg.t_sim - ep["t_end_s"] > EPISODE_GAP_S:
+            ep = {"t_s": sg.t_sim, "t_end_s": sg.t_sim, "robot_id": sg.robot_id, "obstacle_id": sg.target_id,
+                  "obstacles": {}, "subgoals": 0}
+            out.append(ep)
+            open_ep[sg.robot_id] = ep
+        ep["t_end_s"] = sg.t_sim
+        ep["subgoals"] += 1
+        if sg.target_id:
+            ep["obstacles"][sg.target_id] = ep["obstacles"].get(sg.target_id, 0) + 1
+    return out
+
+
+def collisions_from_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The first collision pose of each robot, with the nearest obstacle at that tick."""
+    out, seen = [], set()
+    for r in rows:
+        if r["kind"] != "robot" or r["status"] != "collision" or r["id"] in seen:
+            continue
+        seen.add(r["id"])
+        others = [o for o in rows if o["tick"] == r["tick"] and o["id"] != r["id"]]
+        near = min(others, key=lambda o: math.dist((o["x"], o["y"]), (r["x"], r["y"])), default=None)
+        out.append({"t": r["t"], "robot_id": r["id"], "other_id": near["id"] if near else None,
+                    "x": r["x"], "y": r["y"]})
+    return out
+
+
+def replay(path: str | Path, out: str | Path) -> Path:
+    """Write map.png and trajectory.csv for the recording at ``path`` into ``out``; returns the map."""
+    rec = read_recording(path)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = trajectory_from_recording(rec)
+    with open(out / "trajectory.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=TRAJECTORY_FIELDS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    return draw_map(rec.scenario, rows, out / "map.png", collisions=collisions_from_rows(rows),
+                    episodes=episodes_from_recording(rec),
+                    title=f"{rec.scenario.name}: location map replayed from {Path(path).name}")
