@@ -27,7 +27,7 @@ class WorkcellConfig(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    c_threshold_s: float = Field(4.0, gt=0.0)  # [s] trigger threshold C_t (see workcell.yaml)
+    c_threshold_s: float = Field(5.5, gt=0.0)  # [s] trigger threshold C_t (see workcell.yaml)
     c_cap_s: float = Field(100.0, gt=0.0)  # [s] cap for inf / huge C in costs
     speed_grid_size: int = Field(11, ge=1)  # speeds searched per period
     turn_grid_size: int = Field(21, ge=1)  # turn rates searched per period (odd)
@@ -36,6 +36,8 @@ class WorkcellConfig(BaseModel):
     horizon_reduce: Literal["min", "end"] = "min"
     subgoal_lookahead_m: float = Field(1.0, gt=0.0)  # [m]
     subgoal_direction: Literal["heading", "chord"] = "heading"
+    # [s] "heading" subgoal direction = theta + omega * lead; None = one control period
+    subgoal_turn_lead_s: float | None = Field(0.2, gt=0.0)
     valid_for_s: float = Field(0.3, gt=0.0)  # [s]
     commit_side: bool = True  # keep turning to the side first chosen against the same obstacle
 

@@ -239,7 +239,9 @@ class WorkcellPlanner:
         sub = virtual_subgoal(
             np.stack([r_x[trig], r_y[trig]], axis=1),
             np.stack([res.x_next, res.y_next], axis=1),
-            res.theta_next,
+            res.theta_next
+            if cfg.subgoal_turn_lead_s is None
+            else r_th[trig] + res.omega_radps * cfg.subgoal_turn_lead_s,
             goals,
             cfg.subgoal_lookahead_m,
             along_heading=cfg.subgoal_direction == "heading",

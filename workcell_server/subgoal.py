@@ -1,11 +1,12 @@
 """Virtual subgoal from the robot's current and next positions and its target (Sec. III).
 
 subgoal = p_next + L * u, with L the lookahead clipped to the distance from p_next to the goal
-and u the unit direction of travel at p_next: the arc tangent (cos, sin)(theta_next) when
-``along_heading`` (default), else the chord unit(p_next - p_now). The tangent is the heading
-the chosen control reaches after one period, so an agent that turns to face the subgoal
-reproduces the chosen turn rate; the chord only carries half of it (omega dt / 2). When the
-robot barely moves the chord falls back to the tangent. Arrays are (N, 2) rows [m].
+and u the unit direction given by ``heading_next_rad`` when ``along_heading`` (default), else
+the chord unit(p_next - p_now). The planner passes theta + omega * tau (``subgoal_turn_lead_s``;
+tau = one period gives the arc tangent at p_next): a robot that turns toward its subgoal at
+jog = k x bearing turns at about k tau omega, so omega dt (k tau = 0.3 for the fuzzy planner's
+k = 3/s) carries only a third of the chosen turn rate. The chord carries half of omega dt. When
+the robot barely moves the chord falls back to the heading direction. Arrays are (N, 2) rows [m].
 
     sg = virtual_subgoal(np.array([[0.0, 0.0]]), np.array([[0.0, 0.03]]), np.array([np.pi / 2]),
                          np.array([[0.0, 7.0]]), lookahead_m=1.0)  # -> [[0.0, 1.03]]
@@ -31,10 +32,10 @@ def virtual_subgoal(
     Args:
         p_now: current positions, (N, 2) [m].
         p_next: positions after one control period under the chosen control, (N, 2) [m].
-        heading_next_rad: headings after that period, (N,) [rad] (used when nearly stopped).
+        heading_next_rad: subgoal directions, (N,) [rad] (chord mode: used when nearly stopped).
         goal: goal positions, (N, 2) [m].
         lookahead_m: distance placed beyond p_next [m].
-        along_heading: direction = heading at p_next (True) or the chord p_now -> p_next.
+        along_heading: direction = heading_next_rad (True) or the chord p_now -> p_next.
 
     Returns:
         (N, 2) subgoal positions [m].

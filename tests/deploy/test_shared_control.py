@@ -21,9 +21,9 @@ from world_sim.scenario import scenario_from_dict
 # By path: under pytest, importlib.resources.files("world_sim") resolves to tests/world_sim.
 _SCENARIOS = Path(world_sim.scenario.__file__).resolve().parent / "scenarios"
 IMPAIRED = {"latency_ms": 200.0, "jitter_ms": 50.0, "loss": 0.1}
-# The goal was 1.15 (the paper: the robot kept its max speed). With C_t = 4 s, the only
-# threshold without a collision in the sweep (workcell.yaml), table1 takes 27.7 s = 1.204 x.
-TABLE1_RATIO_MAX = 1.21
+# The goal is 1.15 (the paper: the robot kept its max speed). With C_t = 5.5 s and a 0.2 s
+# subgoal turn lead (workcell.yaml sweep) table1 takes 26.3 s = 1.143 x the 23 s lower bound.
+TABLE1_RATIO_MAX = 1.15
 SHIPPED_MOVING = ("head_on", "crossing", "crossing_both_sides", "patrol_corridor")
 SEEDS = (0, 1, 2, 3, 4)
 GENERATED = moving_scenes(per_kind=4, seed=0)

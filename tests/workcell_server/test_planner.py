@@ -115,7 +115,8 @@ def test_other_robots_are_movers(config: WorkcellConfig) -> None:
     assert d1.triggered and d2.triggered and d1.target_id == "r2"
 
 
-def test_subgoal_lies_along_next_heading_beyond_next_position(config: WorkcellConfig) -> None:
+def test_subgoal_lies_along_next_heading_beyond_next_position() -> None:
+    config = WorkcellConfig(c_threshold_s=8.5, subgoal_turn_lead_s=None)  # lead = one period
     r = robot(v=0.3)
     (d,) = WorkcellPlanner(config, DT_S).decide([r], [mover("o", 0.0, 3.0, 0, -0.2)], 0.0)
     x1, y1, th1 = arc_pose(0.0, 0.0, math.pi / 2, d.v_mps, d.omega_radps, DT_S)
@@ -123,6 +124,19 @@ def test_subgoal_lies_along_next_heading_beyond_next_position(config: WorkcellCo
     assert d.omega_radps != 0.0
     assert math.isclose(math.atan2(sy - y1, sx - x1), th1, abs_tol=1e-12)
     assert math.isclose(math.hypot(sx - x1, sy - y1), config.subgoal_lookahead_m)
+
+
+@pytest.mark.parametrize("lead_s", [0.2, 1.0 / 3.0])
+def test_subgoal_direction_leads_the_turn_by_the_configured_time(lead_s: float) -> None:
+    """theta + omega * lead: a robot steering at gain 1/lead toward it turns at omega."""
+    cfg = WorkcellConfig(c_threshold_s=8.5, subgoal_turn_lead_s=lead_s)
+    (d,) = WorkcellPlanner(cfg, DT_S).decide([robot(v=0.3)], [mover("o", 0.0, 3.0, 0, -0.2)], 0.0)
+    x1, y1, _ = arc_pose(0.0, 0.0, math.pi / 2, d.v_mps, d.omega_radps, DT_S)
+    sx, sy = d.subgoal
+    assert d.omega_radps != 0.0
+    heading = math.pi / 2 + d.omega_radps * lead_s
+    assert math.isclose(math.atan2(sy - y1, sx - x1), heading, abs_tol=1e-12)
+    assert math.isclose(math.hypot(sx - x1, sy - y1), cfg.subgoal_lookahead_m)
 
 
 def test_delayed_report_is_extrapolated(config: WorkcellConfig) -> None:

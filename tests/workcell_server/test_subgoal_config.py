@@ -53,6 +53,9 @@ def test_bad_field_names_file_and_field(tmp_path: Path) -> None:
     bad.write_text("turn_grid_size: 20\n")
     with pytest.raises(WorkcellConfigError, match="turn_grid_size must be odd"):
         load_workcell_config(bad)
+    bad.write_text("subgoal_turn_lead_s: 0\n")
+    with pytest.raises(WorkcellConfigError, match="subgoal_turn_lead_s"):
+        load_workcell_config(bad)
     bad.write_text("c_threshhold_s: 5\n")
     with pytest.raises(WorkcellConfigError, match="c_threshhold_s"):
         load_workcell_config(bad)
