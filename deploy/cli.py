@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import sys
 import threading
 import time
@@ -25,23 +24,13 @@ from deploy.replay import replay
 from deploy.report import add_report_parser, cmd_report
 from deploy.summary import build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv, positive
 from protocol.session import install_stop_signals
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
 from workcell_server.main import DEFAULT_STRATEGY, STRATEGIES
 from world_sim.scenario import ScenarioError, list_scenarios, load_scenario
 
 log = logging.getLogger("deploy")
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
 
 
 def _horizon(text: str) -> int:
@@ -60,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run one scenario through world_sim, robot_agent(s) and workcell_server")
     r.add_argument("scenario", help=f"shipped scenario ({', '.join(list_scenarios())}) or a YAML path")
     r.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    r.add_argument("--speed", type=_positive, default=1.0, help="real-time factor (realtime mode)")
+    r.add_argument("--speed", type=positive, default=1.0, help="real-time factor (realtime mode)")
     r.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
     r.add_argument("--no-workcell", action="store_true", help="run without the workcell computer")
     r.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")

@@ -11,7 +11,6 @@ tuning and for tests of the planners in closed loop.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Any
@@ -79,9 +78,7 @@ def run_inprocess(
     bounds = scenario_bounds(scenario)
     agents: dict[str, AgentNode] = {}
     for r in scenario.robots:
-        limits = RobotLimits(id=r.id, goal=tuple(r.goal), max_speed_mps=r.max_speed_mps,
-                             max_turn_rate_radps=r.max_turn_rate_radps, max_accel_mps2=r.max_accel_mps2,
-                             radius_m=r.radius_m)
+        limits = RobotLimits.from_spec(r)
         down = LinkImpairment(latency_ms, jitter_ms, loss, burst, derive_seed(seed, "link"))
         agents[r.id] = AgentNode(AgentConfig(cell=cell, robot=limits, downlink=down, bounds=bounds),
                                  make_planner(planner, sonar_count=scenario.sonar.count))
@@ -134,6 +131,3 @@ def run_inprocess(
         summary["workcell"] = wc.stats()
     return InprocessResult(summary, world, agents, wc)
 
-
-def _finite_or_none(x: float | None) -> float | None:
-    return None if x is None or not math.isfinite(x) else x

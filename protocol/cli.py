@@ -27,6 +27,17 @@ def _non_negative(text: str) -> float:
     return value
 
 
+def positive(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
 def _probability(text: str) -> float:
     value = _non_negative(text)
     if value > 1:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from world_sim.kinematics import wrap_angle
+
 HEADING_GAIN = 2.0  # [1/s] turn rate per radian of heading error
 
 
@@ -21,11 +23,6 @@ class DirectOutput:
     v_mps: float
     omega_radps: float
     pattern: int | None = None
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle [rad] to (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
 
 
 class DirectPlanner:

@@ -82,9 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"robot_agent: {exc}")
         return EXIT_USAGE
     seed = scenario.seed if args.seed is None else args.seed
-    limits = RobotLimits(id=spec.id, goal=tuple(spec.goal), max_speed_mps=spec.max_speed_mps,
-                         max_turn_rate_radps=spec.max_turn_rate_radps, max_accel_mps2=spec.max_accel_mps2,
-                         radius_m=spec.radius_m)
+    limits = RobotLimits.from_spec(spec)
     config = AgentConfig(cell=args.cell, robot=limits, mode=args.mode,
                          downlink=link_from_args(args, derive_seed(seed, "link")),
                          workcell_id=args.workcell_id, bounds=scenario_bounds(scenario))

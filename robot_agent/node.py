@@ -57,6 +57,13 @@ class RobotLimits:
     max_accel_mps2: float | None
     radius_m: float
 
+    @classmethod
+    def from_spec(cls, spec: Any) -> RobotLimits:
+        """From a scenario's ``RobotSpec``."""
+        return cls(id=spec.id, goal=tuple(spec.goal), max_speed_mps=spec.max_speed_mps,
+                   max_turn_rate_radps=spec.max_turn_rate_radps, max_accel_mps2=spec.max_accel_mps2,
+                   radius_m=spec.radius_m)
+
 
 @dataclass(frozen=True)
 class AgentConfig:

@@ -8,13 +8,19 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import threading
 import time
 from pathlib import Path
 
 from protocol import keys
-from protocol.cli import EXIT_COLLISION, EXIT_FAILED, EXIT_REACHED, EXIT_TIMEOUT, EXIT_USAGE
+from protocol.cli import (
+    EXIT_COLLISION,
+    EXIT_FAILED,
+    EXIT_REACHED,
+    EXIT_TIMEOUT,
+    EXIT_USAGE,
+    positive,
+)
 from protocol.runtime import run_node
 from protocol.session import (
     add_transport_args,
@@ -31,24 +37,14 @@ log = logging.getLogger("world_sim")
 OUTCOME_EXIT = {"reached": EXIT_REACHED, "collision": EXIT_COLLISION, "timeout": EXIT_TIMEOUT}
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m world_sim", description="The simulated world (the truth).")
     p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--speed", type=_positive, default=1.0, help="real-time factor in realtime mode")
+    p.add_argument("--speed", type=positive, default=1.0, help="real-time factor in realtime mode")
     p.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default: the scenario's)")
     p.add_argument("--no-workcell", action="store_true", help="run without a workcell (do not wait for it)")
-    p.add_argument("--stall-timeout", type=_positive, default=30.0, help="[s] lockstep wait before giving up")
+    p.add_argument("--stall-timeout", type=positive, default=30.0, help="[s] lockstep wait before giving up")
     p.add_argument("--out", type=Path, help="write trajectory.csv and world.json here")
     p.add_argument("-v", "--verbose", action="store_true")
     add_transport_args(p)

@@ -7,32 +7,15 @@ import math
 import numpy as np
 import pytest
 
+from tests.workcell_server.views import mover, robot
 from workcell_server.collision_index import collision_index
 from workcell_server.config import WorkcellConfig
 from workcell_server.kinematics import arc_pose
-from workcell_server.planner import MoverView, RobotView, WorkcellPlanner
+from workcell_server.planner import WorkcellPlanner
 
 DT_S = 0.1
 
 
-def robot(
-    rid: str = "r1",
-    x: float = 0.0,
-    y: float = 0.0,
-    theta: float = math.pi / 2,
-    v: float = 0.3,
-    omega: float = 0.0,
-    goal: tuple[float, float] = (0.0, 7.0),
-    t_s: float = 0.0,
-    vmax: float = 0.3,
-    wmax: float = math.radians(100.0),
-    amax: float | None = 0.5,
-) -> RobotView:
-    return RobotView(rid, t_s, x, y, theta, v, omega, goal, vmax, wmax, amax, 0.25)
-
-
-def mover(mid: str, x: float, y: float, vx: float, vy: float, t_s: float = 0.0) -> MoverView:
-    return MoverView(mid, t_s, x, y, vx, vy, 0.25)
 
 
 
