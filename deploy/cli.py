@@ -27,7 +27,7 @@ from deploy.sweep import add_sweep_parser, cmd_sweep
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv, positive
 from protocol.session import install_stop_signals
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
-from workcell_server.main import DEFAULT_STRATEGY, STRATEGIES
+from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES
 from world_sim.scenario import ScenarioError, list_scenarios, load_scenario
 
 log = logging.getLogger("deploy")

@@ -21,8 +21,8 @@ from robot_agent.main import scenario_bounds
 from robot_agent.node import AgentConfig, AgentNode, RobotLimits
 from robot_agent.planners import make_planner
 from workcell_server.config import WorkcellConfig, load_workcell_config
-from workcell_server.main import _LazyPlanner
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
+from workcell_server.strategy import StrategyPlanner
 from world_sim.node import WorldNode, WorldNodeConfig
 from world_sim.scenario import Scenario
 from world_sim.world import World
@@ -86,7 +86,7 @@ def run_inprocess(
     if workcell:
         up = LinkImpairment(latency_ms, jitter_ms, loss, burst, link_seed(seed))
         wc = WorkcellNode(WorkcellNodeConfig(cell=cell, uplink=up),
-                          _LazyPlanner(workcell_config or load_workcell_config(), workcell_strategy))
+                          StrategyPlanner(workcell_config or load_workcell_config(), workcell_strategy))
     nodes: list[Any] = [wnode, *agents.values()] + ([wc] if wc is not None else [])
     routes = [(n, n.patterns()) for n in nodes]
     queue: deque[tuple[str, Any]] = deque()

@@ -25,12 +25,10 @@ from protocol.session import (
 )
 from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
-from workcell_server.planner import WorkcellPlanner
-from workcell_server.vo import VOConfig, VOPlanner
+from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
+from workcell_server.vo import VOConfig
 
 log = logging.getLogger("workcell_server")
-STRATEGIES = ("paper", "vo")  # the paper's collision-index search, or the velocity-obstacle baseline
-DEFAULT_STRATEGY = "paper"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,32 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vo-horizon", type=float, help="[s] velocity-obstacle time horizon (--strategy vo)")
     p.add_argument("--vo-margin", type=float, help="[m] velocity-obstacle radius margin (--strategy vo)")
     p.add_argument("--monitor-only", action="store_true", help="compute collision indices, send no subgoals")
-    p.add_argument("--dt", type=float, default=None, help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, help="write workcell.json (indices, interventions, link) here on exit")
     p.add_argument("-v", "--verbose", action="store_true")
     add_link_args(p)
     add_transport_args(p)
     return p
-
-
-class _LazyPlanner:
-    """Builds the planner of ``strategy`` on the first decision, once the world's dt is known."""
-
-    def __init__(self, config, strategy: str = DEFAULT_STRATEGY, vo_config: VOConfig | None = None) -> None:
-        if strategy not in STRATEGIES:
-            raise ValueError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
-        self.config = config
-        self.strategy = strategy
-        self.vo_config = vo_config or VOConfig()
-        self._planners: dict[float, WorkcellPlanner | VOPlanner] = {}
-
-    def decide(self, robots, movers, t_effect_s, dt_s):
-        planner = self._planners.get(dt_s)
-        if planner is None:
-            planner = (WorkcellPlanner(self.config, dt_s) if self.strategy == "paper"
-                       else VOPlanner(self.config, dt_s, self.vo_config))
-            self._planners[dt_s] = planner
-        return planner.decide(robots, movers, t_effect_s)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"workcell_server: {str(exc).splitlines()[0]}")
         return EXIT_USAGE
     node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
-    node = WorkcellNode(node_conf, None if args.monitor_only else _LazyPlanner(config, args.strategy, vo_config))
+    node = WorkcellNode(node_conf, None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config))
     stop = threading.Event()
     install_stop_signals(stop)
     try:

@@ -8,8 +8,8 @@ from protocol import keys
 from protocol.link import LinkImpairment
 from protocol.messages import ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
 from workcell_server.config import load_workcell_config
-from workcell_server.main import _LazyPlanner
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig
+from workcell_server.strategy import StrategyPlanner
 
 CELL = "c"
 
@@ -39,7 +39,7 @@ def feed(n: WorkcellNode, k: int, robot_y: float, obs_y: float, robots=("amr1",)
 
 def make(planner: bool, uplink: LinkImpairment | None = None) -> WorkcellNode:
     cfg = WorkcellNodeConfig(cell=CELL, uplink=uplink or LinkImpairment())
-    return WorkcellNode(cfg, _LazyPlanner(load_workcell_config()) if planner else None)
+    return WorkcellNode(cfg, StrategyPlanner(load_workcell_config()) if planner else None)
 
 
 def test_monitor_computes_collision_index_and_sends_tick_done_only() -> None:

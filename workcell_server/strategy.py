@@ -1,0 +1,33 @@
+"""The workcell's decision rule behind one interface, built once the world's dt is known.
+
+    planner = StrategyPlanner(load_workcell_config(), "paper")
+    decisions = planner.decide(robots, movers, t_effect_s, dt_s)
+"""
+
+from __future__ import annotations
+
+from workcell_server.planner import WorkcellPlanner
+from workcell_server.vo import VOConfig, VOPlanner
+
+STRATEGIES = ("paper", "vo")  # the paper's collision-index search, or the velocity-obstacle baseline
+DEFAULT_STRATEGY = "paper"
+
+
+class StrategyPlanner:
+    """Builds the planner of ``strategy`` on the first decision, once the world's dt is known."""
+
+    def __init__(self, config, strategy: str = DEFAULT_STRATEGY, vo_config: VOConfig | None = None) -> None:
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
+        self.config = config
+        self.strategy = strategy
+        self.vo_config = vo_config or VOConfig()
+        self._planners: dict[float, WorkcellPlanner | VOPlanner] = {}
+
+    def decide(self, robots, movers, t_effect_s, dt_s):
+        planner = self._planners.get(dt_s)
+        if planner is None:
+            planner = (WorkcellPlanner(self.config, dt_s) if self.strategy == "paper"
+                       else VOPlanner(self.config, dt_s, self.vo_config))
+            self._planners[dt_s] = planner
+        return planner.decide(robots, movers, t_effect_s)
