@@ -89,6 +89,7 @@ def run_inprocess(
                           StrategyPlanner(workcell_config or load_workcell_config(), workcell_strategy))
     nodes: list[Any] = [wnode, *agents.values()] + ([wc] if wc is not None else [])
     routes = [(n, n.patterns()) for n in nodes]
+    by_key: dict[str, list[Any]] = {}
     queue: deque[tuple[str, Any]] = deque()
 
     def post(outputs: list[tuple[str, Any]]) -> None:
@@ -103,9 +104,11 @@ def run_inprocess(
     events = 0
     while queue and not wnode.done:
         key, msg = queue.popleft()
-        for node, patterns in routes:
-            if any(key_matches(p, key) for p in patterns):
-                post(node.on_message(key, msg, 0.0))
+        subscribers = by_key.get(key)
+        if subscribers is None:  # the set of keys is small and fixed: match each once
+            subscribers = by_key[key] = [n for n, pats in routes if any(key_matches(p, key) for p in pats)]
+        for node in subscribers:
+            post(node.on_message(key, msg, 0.0))
         events += 1
         if events > MAX_EVENTS_PER_TICK * (world.tick + 1):
             raise RuntimeError("in-process run is not making progress")
