@@ -99,7 +99,10 @@ class SafetyConfig(_Frozen):
     terms: Annotated[list[Term], Field(min_length=2)]
     values: list[Fraction]
     tie_break: Fraction  # safety lost on the yielding side when the front sector is unsafe
-    tie_break_side: Literal["left", "right"]  # side preferred on a tie
+    tie_break_side: Literal["left", "right"]  # side preferred when both sides are as open
+    tie_break_bias: Fraction  # how much tie_break_side is preferred on equal openness
+    tie_break_open_span_m: NonNegative  # [m] openness difference that decides alone; 0 = fixed
+    pass_slack: Fraction  # a sector is at most this much safer than its heading-side neighbour
     reach_margin_m: NonNegative  # [m] a sector free this far past the target is fully safe
 
 

@@ -32,6 +32,7 @@ __all__ = ["FuzzyPlanner", "PlannerOutput", "sonar_angles"]
 _TWO_PI = 2.0 * math.pi
 _BEAM_TOL_RAD = 1e-6  # [rad] beam width match tolerance against the trained map
 _OPEN_STEP_RAD = math.radians(0.25)  # [rad] grid step of the open-space steering table
+_SIDE_TOL_RAD = 1e-6  # [rad] sonars this close to the heading or the beam count for no side
 
 
 def sonar_angles(count: int) -> np.ndarray:
@@ -89,11 +90,25 @@ class FuzzyPlanner:
         self._beta = sc.live_blend
         self._front = int(np.argmin(np.abs(centres)))
         side = np.arange(self.n_sectors)
-        # Sectors that lose safety when the front is not safe (keep-left tie-break).
-        self._yield = (side < self._front) if cfg.safety.tie_break_side == "left" else (
-            side > self._front)
-        self._tie = cfg.safety.tie_break
-        self._reach_margin = cfg.safety.reach_margin_m
+        self._right_sectors = side < self._front
+        self._left_sectors = side > self._front
+        sf = cfg.safety
+        self._tie = sf.tie_break
+        self._open_span = sf.tie_break_open_span_m
+        self._tie_bias = sf.tie_break_bias if sf.tie_break_side == "left" else -sf.tie_break_bias
+        self._fixed_left = 1.0 if sf.tie_break_side == "left" else 0.0
+        # Openness of each side: the sonars strictly between the heading and the beam.
+        rel = (angles + math.pi) % _TWO_PI - math.pi
+        self._left_sonars = (rel > _SIDE_TOL_RAD) & (rel < 0.5 * math.pi - _SIDE_TOL_RAD)
+        self._right_sonars = (rel < -_SIDE_TOL_RAD) & (rel > -0.5 * math.pi + _SIDE_TOL_RAD)
+        if not (self._left_sonars.any() and self._right_sonars.any()):
+            self._open_span = 0.0  # too few sonars to compare the sides
+        # Pass-through bound: t'_m = min over sectors j from m to the front of t_j + slack|j-m|.
+        far = np.abs(side[:, None] - side[None, :])
+        between = ((side[None, :] - self._front) * (side[:, None] - self._front) >= 0) & (
+            np.abs(side[None, :] - self._front) <= np.abs(side[:, None] - self._front))
+        self._pass_bound = np.where(between, sf.pass_slack * far, np.inf)
+        self._reach_margin = sf.reach_margin_m
         # Open-space answer steer(phi, all sectors safe), tabulated over phi: the subgoal
         # tracker keeps only the deviation the surroundings cause from it.
         self._open_phi = np.arange(-math.pi, math.pi + _OPEN_STEP_RAD, _OPEN_STEP_RAD)
@@ -144,18 +159,38 @@ class FuzzyPlanner:
         A sector free for at least ``target_distance_m + reach_margin_m`` is fully safe: what
         lies beyond the target does not matter.
         """
-        node = self.som.classify(ranges)
-        live = self._geom.free_depth(ranges)
+        r = np.asarray(ranges, dtype=np.float64)
+        node = self.som.classify(r)
+        live = self._geom.free_depth(r)
         live_sec = live[: self.n_sectors]
         pattern = self.pattern_depth[node]
         depth = np.minimum(live_sec, pattern + self._beta * (live_sec - pattern))
         reach = target_distance_m + self._reach_margin
         safety = self._safety_of(np.where(depth >= reach, self.meta.max_range_m, depth))
+        # Pass-through bound: steering out to a sector sweeps the ones between it and the
+        # heading, so it can be at most a little safer than they are.
+        safety = np.min(safety[None, :] + self._pass_bound, axis=1)
         if self._tie > 0.0:
-            # Keep-left tie-break: the less the front is safe, the more the yielding side loses.
+            # Tie-break: the less the front is safe, the more the yielding side loses.
             blocked = 1.0 - float(safety[self._front])
-            safety = np.where(self._yield, safety * (1.0 - self._tie * blocked), safety)
+            if blocked > 0.0:
+                p_left = self._pass_left(r)
+                lose = np.where(self._right_sectors, p_left,
+                                np.where(self._left_sectors, 1.0 - p_left, 0.0))
+                safety = safety * (1.0 - self._tie * blocked * lose)
         return node, depth, safety, float(live[-1])
+
+    def _pass_left(self, ranges: np.ndarray) -> float:
+        """How much a blocked front is passed on the left, in [0, 1] (1 = right side yields).
+
+        Openness of a side is the mean range of its front-quarter sonars; the more open side
+        is preferred, ``tie_break_side`` by ``tie_break_bias`` on a tie, and an openness
+        difference of ``tie_break_open_span_m`` decides alone. Span 0 = always that side.
+        """
+        if self._open_span <= 0.0:
+            return self._fixed_left
+        diff = float(ranges[self._left_sonars].mean() - ranges[self._right_sonars].mean())
+        return min(1.0, max(0.0, 0.5 + 0.5 * (diff / self._open_span + self._tie_bias)))
 
     def step(
         self,

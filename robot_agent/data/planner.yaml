@@ -34,12 +34,24 @@ safety:
     - {name: high,    mf: [1.0, 2.0, 2.0, 3.5]}
     - {name: safe,    mf: [2.0, 3.5, 100.0, 100.0]}
   values: [0.0, 0.2, 0.45, 0.75, 1.0]
-  # Tie-break: when the front sector is not safe, the sectors on the other side of the
-  # preferred one keep only (1 - tie_break * (1 - t_front)) of their safety, so a wall dead
-  # ahead is passed on the preferred side instead of being averaged into "straight on".
-  # (Rule-base asymmetry, off in open space where t_front = 1.)
-  tie_break: 0.7
+  # Pass-through bound: steering out to a sector sweeps the sectors between it and the
+  # heading, so its safety is capped at min over those j of t_j + pass_slack * |j - m|. An
+  # open sector behind a blocked one (the far side of a corner being rounded) then no
+  # longer pulls the centre of area across the corner. 1 = off.
+  pass_slack: 0.4
+  # Tie-break: when the front sector is not safe, a wall dead ahead is passed on one side
+  # instead of being averaged into "straight on": the right sectors keep (1 - tie_break *
+  # (1 - t_front) * p) of their safety and the left ones (1 - tie_break * (1 - t_front) *
+  # (1 - p)), where p = clip(0.5 + 0.5 * (diff / tie_break_open_span_m + bias), 0, 1) is how
+  # much the robot passes on the left, diff [m] the mean range of the front-left sonars
+  # (+22.5..+67.5 deg) minus that of the front-right ones, and bias = +tie_break_bias for
+  # tie_break_side left (- for right). So the more open side wins; on a tie the robot keeps
+  # to tie_break_side, which is what carries it out of a U trap along one wall. Span 0 =
+  # always tie_break_side (p = 1 or 0). Off in open space where t_front = 1.
+  tie_break: 1.0
   tie_break_side: left
+  tie_break_bias: 0.3
+  tie_break_open_span_m: 2.0
   reach_margin_m: 0.0         # a sector free to this far beyond the target is fully safe [m]
 
 # Dead-reckoning sector (Fig. 3): direction to the target relative to the heading [deg].

@@ -40,21 +40,15 @@ def test_shipped_static_scenarios_reach_goal(name: str, planner: FuzzyPlanner) -
 
 
 # Every scene the seeded generator draws (ranges in tests/robot_agent/static_scenes.py), none
-# left out. The ones the reactive planner does not finish in time are listed in KNOWN_TIMEOUTS:
-# they must still end without a collision, and the test fails if one of them starts to pass
-# (so the list stays honest). Success rate at the time of writing: 15 of 20.
-GENERATED = generated_scenes(per_kind=5, seed=0)
-KNOWN_TIMEOUTS = {"u_0", "u_1", "u_3", "posts_3", "zigzag_4"}
+# left out: 20 per seed, 5 of each kind. Seeds 0-1 here (40 scenes, about 5 s); an offline run
+# of seeds 0-49 (1,000 scenes) reached 999 with no collision (one post room timed out).
+GENERATED = {f"s{seed}/{key}": scene for seed in (0, 1)
+             for key, scene in generated_scenes(per_kind=5, seed=seed).items()}
 
 
 @pytest.mark.parametrize("key", sorted(GENERATED))
-def test_generated_static_scenes(key: str, planner: FuzzyPlanner) -> None:
-    scenario = scenario_from_dict(GENERATED[key], key)
-    summary, _ = run_closed_loop(scenario, seed=0, planner=planner)
-    r = summary["robots"]["amr1"]
-    assert not r["collisions"], f"{key}: collided {r['collisions']}"
-    expected = "timeout" if key in KNOWN_TIMEOUTS else "reached"
-    assert r["outcome"] == expected, f"{key}: {r['outcome']}, expected {expected}"
+def test_generated_static_scenes_reach_goal(key: str, planner: FuzzyPlanner) -> None:
+    _check_reached(scenario_from_dict(GENERATED[key], key.replace("/", "_")), planner)
 
 
 def test_table1_without_workcell_runs_to_an_end(planner: FuzzyPlanner) -> None:

@@ -38,13 +38,61 @@ def test_wall_dead_ahead_low_middle_safety_and_turn(planner: FuzzyPlanner) -> No
     wall = np.array([[0.8, -5.0, 0.8, 5.0]])  # 0.55 m ahead of the rim
     out = planner.step(_ranges(wall), (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX)
     middle, outer = out.safety[2:5], out.safety[[0, 6]]
-    assert middle.max() < 0.35 and outer.max() > 0.5
+    # The outer sectors (free along the wall) stay safer than the middle, though the
+    # pass-through bound caps them by the partly blocked sectors in between.
+    assert middle.max() < 0.35 and outer.max() > middle.max() + 0.15
     assert abs(out.steer_rad) > math.radians(10.0) and abs(out.omega_radps) > math.radians(20.0)
     assert out.v_mps < 0.5 * V_MAX
     # An oblique wall nearer on the right sends the robot left, away from it.
     oblique = np.array([[0.3, -2.0, 2.5, 5.0]])
     out = planner.step(_ranges(oblique), (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX)
     assert out.steer_rad > math.radians(10.0) and out.omega_radps > 0.0
+
+
+def _planner_with(**safety) -> FuzzyPlanner:
+    data = _raw()
+    data["safety"].update(safety)
+    base = FuzzyPlanner.from_package()
+    return FuzzyPlanner(parse_config(data), base.som, base.meta)
+
+
+def test_blocked_front_is_passed_on_the_more_open_side(planner: FuzzyPlanner) -> None:
+    # A wall 0.55 m ahead that ends just right of the heading, open on the right: the
+    # front-right sonars see past its end, so the robot turns right, against the shipped
+    # tie_break_side (left); mirrored, it turns left.
+    baffle = np.array([[0.8, -0.2, 0.8, 5.0]])
+    out = planner.step(_ranges(baffle), (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX)
+    assert out.steer_rad < -math.radians(20.0) and out.omega_radps < 0.0
+    open_right = out.steer_rad
+    mirrored = baffle * np.array([1.0, -1.0, 1.0, -1.0])
+    out = planner.step(_ranges(mirrored), (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX)
+    assert out.steer_rad > math.radians(20.0)
+    # A symmetric wall is a tie: passed on tie_break_side, whichever that is.
+    wall = _ranges(np.array([[0.8, -5.0, 0.8, 5.0]]))
+    assert planner.step(wall, (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX).steer_rad > 0.1
+    right = _planner_with(tie_break_side="right")
+    assert right.step(wall, (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX).steer_rad < -0.1
+    # Span 0 is the fixed side: the open right no longer decides, its sectors yield.
+    fixed = _planner_with(tie_break_open_span_m=0.0)
+    assert fixed._pass_left(_ranges(baffle)) == 1.0 and planner._pass_left(_ranges(baffle)) == 0.0
+    assert (fixed.step(_ranges(baffle), (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX).steer_rad
+            > open_right + math.radians(20.0))
+
+
+def test_pass_through_bound(planner: FuzzyPlanner) -> None:
+    rng = np.random.default_rng(3)
+    slack = planner.cfg.safety.pass_slack
+    unbounded = _planner_with(pass_slack=1.0, tie_break=0.0)
+    bounded = _planner_with(tie_break=0.0)
+    for _ in range(200):
+        r = rng.uniform(0.15, 5.0, 16)
+        t = bounded.sector_depths(r)[2]
+        raw = unbounded.sector_depths(r)[2]
+        assert np.all(t <= raw + 1e-12) and t[3] == raw[3]
+        for m in range(7):
+            toward = range(m, 4) if m < 3 else range(3, m + 1)
+            bound = min(raw[j] + slack * abs(j - m) for j in toward)
+            assert t[m] == pytest.approx(min(raw[m], bound))
 
 
 def test_output_limits_and_caps(planner: FuzzyPlanner) -> None:
@@ -88,6 +136,8 @@ def test_shipped_config_loads() -> None:
         (("som", "rows"), 0, "planner.yaml: som.rows:"),
         (("output", "vertices_deg"), [0.0, 1.0], "output.vertices_deg: must have 7 entries"),
         (("speed", "bogus"), 1.0, "planner.yaml: speed.bogus:"),
+        (("safety", "pass_slack"), 1.2, "planner.yaml: safety.pass_slack:"),
+        (("safety", "tie_break_open_span_m"), -1.0, "planner.yaml: safety.tie_break_open_span_m:"),
     ],
 )
 def test_config_errors_name_the_field(path: tuple, value: object, message: str) -> None:
