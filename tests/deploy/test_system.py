@@ -132,9 +132,8 @@ def test_two_robots_through_the_processes(procs, tmp_path) -> None:
                                                    "workcell_server"}
     assert set(s["robots"]) == {"amr1", "amr2"}
     assert s["robots"]["amr2"]["outcome"] == "reached", text
-    # known limitation (see README): with the default C_t the cart rear-ends amr1 in its lane at
-    # t = 18 s; the test pins the multi-robot mechanics, not that outcome
-    assert code in (0, 3) and s["outcome"] in ("reached", "collision"), text
+    # Clean link, seed 0: both reach (over an impaired link the cart can still hit amr1, README).
+    assert code == 0 and s["robots"]["amr1"]["outcome"] == "reached", text
     causes = {k for ep in s["intervention_episodes"] for k in ep["obstacles"]}
     assert {"amr1", "amr2"} <= causes  # each robot is a moving obstacle of the other
     assert s["link"]["uplink"]["sent"] >= 2 * s["ticks"]  # both robots report every tick
