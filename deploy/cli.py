@@ -114,6 +114,10 @@ def cmd_run(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(asctime)s deploy[%(process)d] %(levelname)s: %(message)s")
     args = build_parser().parse_args(argv)
+    out = getattr(args, "out", None)
+    if out is not None and out.exists() and not out.is_dir():
+        print(f"deploy {args.command}: --out {out}: exists and is not a folder", file=sys.stderr)
+        return EXIT_USAGE
     if getattr(args, "quiet", False):
         logging.getLogger().setLevel(logging.WARNING)
     if args.command == "run":

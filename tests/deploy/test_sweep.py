@@ -87,3 +87,13 @@ def test_bad_flags_are_usage_errors(tmp_path, capsys) -> None:
     assert deploy_main(["sweep", "nosuch", "--out", str(tmp_path)]) == 2
     assert deploy_main(["sweep", "table1", "--planners", "fuzzy+x", "--out", str(tmp_path)]) == 2
     assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("command", ["sweep", "run", "replay"])
+def test_out_that_is_a_file_is_a_usage_error(command: str, tmp_path, capsys) -> None:
+    target = tmp_path / "t1"
+    target.write_text("not a folder")
+    first = {"sweep": "table1", "run": "table1", "replay": str(tmp_path / "x.mcap")}[command]
+    assert deploy_main([command, first, "--out", str(target)]) == 2
+    assert f"--out {target}: exists and is not a folder" in capsys.readouterr().err
+    assert target.read_text() == "not a folder"
