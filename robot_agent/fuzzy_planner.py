@@ -91,8 +91,6 @@ class FuzzyPlanner:
         self._beta = sc.live_blend
         self._front = int(np.argmin(np.abs(centres)))
         side = np.arange(self.n_sectors)
-        self._right_sectors = side < self._front
-        self._left_sectors = side > self._front
         sf = cfg.safety
         self._tie = sf.tie_break
         self._open_span = sf.tie_break_open_span_m
@@ -100,10 +98,12 @@ class FuzzyPlanner:
         self._fixed_left = 1.0 if sf.tie_break_side == "left" else 0.0
         # Openness of each side: the sonars strictly between the heading and the beam.
         rel = (angles + math.pi) % _TWO_PI - math.pi
-        self._left_sonars = (rel > _SIDE_TOL_RAD) & (rel < 0.5 * math.pi - _SIDE_TOL_RAD)
-        self._right_sonars = (rel < -_SIDE_TOL_RAD) & (rel > -0.5 * math.pi + _SIDE_TOL_RAD)
-        if not (self._left_sonars.any() and self._right_sonars.any()):
+        left = (rel > _SIDE_TOL_RAD) & (rel < 0.5 * math.pi - _SIDE_TOL_RAD)
+        right = (rel < -_SIDE_TOL_RAD) & (rel > -0.5 * math.pi + _SIDE_TOL_RAD)
+        self._left_sonars, self._right_sonars = np.flatnonzero(left), np.flatnonzero(right)
+        if not (left.any() and right.any()):
             self._open_span = 0.0  # too few sonars to compare the sides
+        self._factor = np.ones(self.n_sectors)  # scratch: per-sector tie-break factor
         # Pass-through bound: t'_m = min over sectors j from m to the front of t_j + slack|j-m|.
         far = np.abs(side[:, None] - side[None, :])
         between = ((side[None, :] - self._front) * (side[:, None] - self._front) >= 0) & (
@@ -170,15 +170,17 @@ class FuzzyPlanner:
         safety = self._safety_of(np.where(depth >= reach, self.meta.max_range_m, depth))
         # Pass-through bound: steering out to a sector sweeps the ones between it and the
         # heading, so it can be at most a little safer than they are.
-        safety = np.min(safety[None, :] + self._pass_bound, axis=1)
+        safety = np.minimum.reduce(safety[None, :] + self._pass_bound, axis=1)
         if self._tie > 0.0:
             # Tie-break: the less the front is safe, the more the yielding side loses.
             blocked = 1.0 - float(safety[self._front])
             if blocked > 0.0:
                 p_left = self._pass_left(r)
-                lose = np.where(self._right_sectors, p_left,
-                                np.where(self._left_sectors, 1.0 - p_left, 0.0))
-                safety = safety * (1.0 - self._tie * blocked * lose)
+                yield_ = self._tie * blocked
+                f = self._factor
+                f[: self._front] = 1.0 - yield_ * p_left  # right sectors
+                f[self._front + 1 :] = 1.0 - yield_ * (1.0 - p_left)  # left sectors
+                safety = safety * f
         return node, depth, safety, float(live[-1])
 
     def _pass_left(self, ranges: np.ndarray) -> float:
@@ -190,7 +192,8 @@ class FuzzyPlanner:
         """
         if self._open_span <= 0.0:
             return self._fixed_left
-        diff = float(ranges[self._left_sonars].mean() - ranges[self._right_sonars].mean())
+        left, right = ranges[self._left_sonars], ranges[self._right_sonars]
+        diff = float(np.add.reduce(left) / left.size - np.add.reduce(right) / right.size)
         return min(1.0, max(0.0, 0.5 + 0.5 * (diff / self._open_span + self._tie_bias)))
 
     def step(
