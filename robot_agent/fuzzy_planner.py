@@ -4,9 +4,10 @@ Per step: classify the reading into a map node (pattern); take the pattern's pre
 sector depths and safeties; lower them where the live reading's own sector depth is smaller
 (see ``sectors.live_blend`` in ``planner.yaml``); cap each safety by the sectors between it and
 the heading (``safety.pass_slack``); when the front is blocked, let the less open side yield
-(``safety.tie_break*``); fuzzify the direction to the target over the dead-reckoning terms; max-min inference over the rule base gives the steering direction by
-centre of area; jog rate = gain x steering direction; the speed comes from the speed sectors
-covering the steering direction, capped by braking, goal and advised-speed limits.
+(``safety.tie_break*``); fuzzify the direction to the target over the dead-reckoning terms;
+max-min inference over the rule base gives the steering direction by centre of area; jog rate
+= gain x steering direction; the speed comes from the speed sectors covering the steering
+direction, capped by braking, goal and advised-speed limits.
 
 Example:
     planner = FuzzyPlanner.from_package()
