@@ -49,10 +49,10 @@ def test_wall_dead_ahead_low_middle_safety_and_turn(planner: FuzzyPlanner) -> No
     assert out.steer_rad > math.radians(10.0) and out.omega_radps > 0.0
 
 
-def _planner_with(**safety) -> FuzzyPlanner:
+def _planner_with(base: FuzzyPlanner, **safety) -> FuzzyPlanner:
+    """The shipped config with ``safety`` overrides, on ``base``'s map (loaded once)."""
     data = _raw()
     data["safety"].update(safety)
-    base = FuzzyPlanner.from_package()
     return FuzzyPlanner(parse_config(data), base.som, base.meta)
 
 
@@ -70,10 +70,10 @@ def test_blocked_front_is_passed_on_the_more_open_side(planner: FuzzyPlanner) ->
     # A symmetric wall is a tie: passed on tie_break_side, whichever that is.
     wall = _ranges(np.array([[0.8, -5.0, 0.8, 5.0]]))
     assert planner.step(wall, (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX).steer_rad > 0.1
-    right = _planner_with(tie_break_side="right")
+    right = _planner_with(planner, tie_break_side="right")
     assert right.step(wall, (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX).steer_rad < -0.1
     # Span 0 is the fixed side: the open right no longer decides, its sectors yield.
-    fixed = _planner_with(tie_break_open_span_m=0.0)
+    fixed = _planner_with(planner, tie_break_open_span_m=0.0)
     assert fixed._pass_left(_ranges(baffle)) == 1.0 and planner._pass_left(_ranges(baffle)) == 0.0
     assert (fixed.step(_ranges(baffle), (0.0, 0.0, 0.0), (6.0, 0.0), V_MAX, W_MAX).steer_rad
             > open_right + math.radians(20.0))
@@ -82,8 +82,8 @@ def test_blocked_front_is_passed_on_the_more_open_side(planner: FuzzyPlanner) ->
 def test_pass_through_bound(planner: FuzzyPlanner) -> None:
     rng = np.random.default_rng(3)
     slack = planner.cfg.safety.pass_slack
-    unbounded = _planner_with(pass_slack=1.0, tie_break=0.0)
-    bounded = _planner_with(tie_break=0.0)
+    unbounded = _planner_with(planner, pass_slack=1.0, tie_break=0.0)
+    bounded = _planner_with(planner, tie_break=0.0)
     for _ in range(200):
         r = rng.uniform(0.15, 5.0, 16)
         t = bounded.sector_depths(r)[2]
