@@ -29,8 +29,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from cell.scenario import load_scenario
 from deploy.harness import free_port, open_hub
-from world_sim.scenario import load_scenario
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent

@@ -18,6 +18,7 @@ import threading
 import time
 from pathlib import Path
 
+from cell.scenario import ScenarioError, list_scenarios, load_scenario
 from deploy.harness import RunOptions, run
 from deploy.plot import draw_map, read_trajectory
 from deploy.replay import replay
@@ -28,7 +29,6 @@ from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv, posi
 from protocol.session import install_stop_signals
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES
-from world_sim.scenario import ScenarioError, list_scenarios, load_scenario
 
 log = logging.getLogger("deploy")
 

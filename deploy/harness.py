@@ -25,12 +25,12 @@ from typing import Any
 
 import zenoh
 
+from cell.scenario import Scenario
 from deploy.procs import ProcessGroup
 from deploy.record import BusRecorder
 from protocol import keys
 from protocol.cli import EXIT_FAILED
 from protocol.keys import parse_key
-from world_sim.scenario import Scenario
 
 log = logging.getLogger("deploy")
 READY_TIMEOUT_S = 60.0  # [s] children must be up by then

@@ -15,16 +15,15 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
+from cell.scenario import Scenario, scenario_bounds
 from protocol.codec import decode, encode
 from protocol.link import BurstLoss, LinkImpairment, derive_seed
-from robot_agent.main import scenario_bounds
 from robot_agent.node import AgentConfig, AgentNode, RobotLimits
 from robot_agent.planners import make_planner
 from workcell_server.config import WorkcellConfig, load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
 from workcell_server.strategy import StrategyPlanner
 from world_sim.node import WorldNode, WorldNodeConfig
-from world_sim.scenario import Scenario
 from world_sim.world import World
 
 MAX_EVENTS_PER_TICK = 10_000  # guards against a routing loop

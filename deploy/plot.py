@@ -19,7 +19,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from world_sim.scenario import Scenario  # noqa: E402
+from cell.scenario import Scenario  # noqa: E402
 
 TIME_MARK_S = 2.0  # [s] spacing of the time marks on the paths
 ROBOT_COLORS = ("k", "tab:blue", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")

@@ -36,10 +36,10 @@ import zenoh
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
+from cell.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
 from protocol import keys
 from protocol.codec import ProtocolError, decode
 from protocol.messages import MESSAGE_TYPES, CollisionIndex, Header, Message
-from world_sim.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
 
 log = logging.getLogger("deploy")
 SCHEMA_ENCODING = "jsonschema"

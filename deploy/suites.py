@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from world_sim.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
+from cell.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
 
 SUITE_SEED = 20240  # the suite's fixed root seed
 SUITE_RE = re.compile(r"^random-(\d+)$")

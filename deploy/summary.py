@@ -13,8 +13,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from cell.scenario import Scenario
 from protocol.link import LinkStats
-from world_sim.scenario import Scenario
 
 
 def _load(path: Path) -> dict[str, Any] | None:

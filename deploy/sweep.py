@@ -34,11 +34,11 @@ from typing import Any
 
 from tqdm import tqdm
 
+from cell.scenario import ScenarioError, list_scenarios, load_scenario
 from deploy.procs import _die_with_parent
 from deploy.suites import is_suite, write_suite
 from protocol.cli import EXIT_USAGE
 from robot_agent.planners import PLANNERS
-from world_sim.scenario import ScenarioError, list_scenarios, load_scenario
 
 log = logging.getLogger("deploy")
 RUN_TIMEOUT_BASE_S = 60.0  # [s] wall allowance of one run on top of ...

@@ -18,10 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from robot_agent.closed_loop import run_closed_loop  # noqa: E402
+from cell.scenario import scenario_from_dict  # noqa: E402
+from deploy.tuning.onboard_loop import run_closed_loop  # noqa: E402
 from robot_agent.fuzzy_planner import FuzzyPlanner  # noqa: E402
 from tests.robot_agent.static_scenes import generated_scenes  # noqa: E402
-from world_sim.scenario import scenario_from_dict  # noqa: E402
 
 KINDS = ("u", "door", "zigzag", "posts")
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from world_sim.kinematics import wrap_angle
+from cell.geometry import wrap_angle
 
 HEADING_GAIN = 2.0  # [1/s] turn rate per radian of heading error
 

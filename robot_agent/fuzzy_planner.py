@@ -23,23 +23,18 @@ from pathlib import Path
 
 import numpy as np
 
+from cell.geometry import sensor_angles, wrap_angle
 from robot_agent.config import PlannerConfig, load_config
 from robot_agent.fuzzy import infer, rule_relation, trapezoid
 from robot_agent.sectors import DepthTable, SectorGeometry, depth_value
 from robot_agent.som import Som, SomMeta, load_som
 from robot_agent.speed import cap_speed, sector_speed_fraction, speed_sector_mf
 
-__all__ = ["FuzzyPlanner", "PlannerOutput", "sonar_angles"]
+__all__ = ["FuzzyPlanner", "PlannerOutput"]
 
-_TWO_PI = 2.0 * math.pi
 _BEAM_TOL_RAD = 1e-6  # [rad] beam width match tolerance against the trained map
 _OPEN_STEP_RAD = math.radians(0.25)  # [rad] grid step of the open-space steering table
 _SIDE_TOL_RAD = 1e-6  # [rad] sonars this close to the heading or the beam count for no side
-
-
-def sonar_angles(count: int) -> np.ndarray:
-    """Sensor mounting angles [rad], sensor 0 forward, CCW (same as ``world_sim.sonar``)."""
-    return np.arange(count, dtype=np.float64) * (_TWO_PI / count)
 
 
 @dataclass(frozen=True)
@@ -71,7 +66,7 @@ class FuzzyPlanner:
         sc = cfg.sectors
         centres = np.radians(sc.centres_deg)
         self.n_sectors = centres.size
-        angles = sonar_angles(meta.sonar_count)
+        angles = sensor_angles(meta.sonar_count)
         # Live geometry has one extra row: the heading itself, for the braking law.
         self._geom = SectorGeometry.build(
             np.append(centres, 0.0), angles, meta.beam_width_rad, sc.arc_points,
@@ -98,7 +93,7 @@ class FuzzyPlanner:
         self._tie_bias = sf.tie_break_bias if sf.tie_break_side == "left" else -sf.tie_break_bias
         self._fixed_left = 1.0 if sf.tie_break_side == "left" else 0.0
         # Openness of each side: the sonars strictly between the heading and the beam.
-        rel = (angles + math.pi) % _TWO_PI - math.pi
+        rel = np.array([wrap_angle(a) for a in angles])
         left = (rel > _SIDE_TOL_RAD) & (rel < 0.5 * math.pi - _SIDE_TOL_RAD)
         right = (rel < -_SIDE_TOL_RAD) & (rel > -0.5 * math.pi + _SIDE_TOL_RAD)
         self._left_sonars, self._right_sonars = np.flatnonzero(left), np.flatnonzero(right)
@@ -142,7 +137,7 @@ class FuzzyPlanner:
         if sonar_count != meta.sonar_count:
             raise ValueError(
                 f"{path.name}: map trained for {meta.sonar_count} sonars, robot has "
-                f"{sonar_count}; retrain with python -m robot_agent.train_som")
+                f"{sonar_count}; retrain with python -m deploy.tuning.train_som")
         if beam_width_rad is not None and abs(beam_width_rad - meta.beam_width_rad) > _BEAM_TOL_RAD:
             raise ValueError(
                 f"{path.name}: map trained for {math.degrees(meta.beam_width_rad):.1f} deg "
@@ -225,7 +220,9 @@ class FuzzyPlanner:
         dx, dy = target[0] - pose[0], target[1] - pose[1]
         dist = math.hypot(dx, dy)
         node, depth, safety, forward = self.sector_depths(r, dist)
-        phi = (math.atan2(dy, dx) - pose[2] + math.pi) % _TWO_PI - math.pi
+        # Bearing in [-pi, pi) by floor-mod, not cell.geometry.wrap_angle: the two differ by an
+        # ulp, and the trained tables and every recorded trajectory were made with this one.
+        phi = (math.atan2(dy, dx) - pose[2] + math.pi) % (2.0 * math.pi) - math.pi
         mu_dr = trapezoid(phi, self._dr_mf)
         steer, _ = infer(mu_dr, safety, self._relation, self._vertices, self.cfg.inference.aggregate)
         tracking = speed_cap_mps is not None

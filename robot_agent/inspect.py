@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from robot_agent.fuzzy_planner import FuzzyPlanner, sonar_angles
+from cell.geometry import sensor_angles
+from robot_agent.fuzzy_planner import FuzzyPlanner
 
 __all__ = ["draw", "main"]
 
@@ -31,7 +32,7 @@ def draw(planner: FuzzyPlanner, out: Path) -> None:
     rows, cols = som.rows, som.cols
     fig = plt.figure(figsize=(1.5 * cols + 5.5, 1.5 * rows + 0.6))
     grid = fig.add_gridspec(rows, cols + 4)
-    ang = sonar_angles(planner.meta.sonar_count)
+    ang = sensor_angles(planner.meta.sonar_count)
     ang_closed = np.append(ang, ang[0])
     centres = np.radians(cfg.sectors.centres_deg)
     cmap = plt.get_cmap("RdYlGn")

@@ -12,6 +12,7 @@ import math
 import threading
 from pathlib import Path
 
+from cell.scenario import ScenarioError, load_scenario, scenario_bounds
 from protocol import keys
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
 from protocol.link import derive_seed
@@ -25,7 +26,6 @@ from protocol.session import (
 )
 from robot_agent.node import AgentConfig, AgentNode, RobotLimits
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS, make_planner
-from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
 log = logging.getLogger("robot_agent")
 
@@ -44,21 +44,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_transport_args(p)
     return p
 
-
-def scenario_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
-    """Bounding box [m] of everything in the scenario: walls, robot starts and goals, obstacles."""
-    pts: list[tuple[float, float]] = []
-    for wall in scenario.walls:
-        pts.extend(wall)
-    for r in scenario.robots:
-        pts += [tuple(r.start), tuple(r.goal)]
-    for o in scenario.obstacles:
-        if o.start is not None:
-            pts.append(tuple(o.start))
-        if o.waypoints is not None:
-            pts.extend(o.waypoints)
-    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
-    return (min(xs), min(ys), max(xs), max(ys))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cell.geometry import arc_pose
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
-from workcell_server.kinematics import arc_pose
 from workcell_server.search import (
     RobotArrays,
     SearchParams,

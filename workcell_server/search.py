@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cell.geometry import arc_pose
 from workcell_server.collision_index import collision_index_xy
-from workcell_server.kinematics import arc_pose
 
 C_FLOOR_S = 1e-3  # [s] C below this is treated as this in relative costs (no division by 0)
 DV_EPS_MPS = 1e-9  # [m/s] float slack in the least-speed-change comparison

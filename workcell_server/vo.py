@@ -31,9 +31,9 @@ from collections.abc import Sequence
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from cell.geometry import arc_pose
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
-from workcell_server.kinematics import arc_pose
 from workcell_server.planner import Decision, MoverView, RobotView
 from workcell_server.search import candidate_controls
 from workcell_server.subgoal import virtual_subgoal

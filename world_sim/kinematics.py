@@ -1,55 +1,16 @@
-"""Unicycle kinematics: exact arc integration and command limits.
-
-Pose is ``(3,)`` float64 ``[x, y, theta]`` [m, m, rad], theta CCW from +x, wrapped to
-(-pi, pi]. Commands are forward speed ``v`` [m/s] and turn rate ``omega`` [rad/s].
+"""Command limits of the simulated robot (the integrator is ``cell.geometry.unicycle_step``).
 
 Example:
     v, omega = clip_command(0.5, 3.0, 0.0, robot_spec, 0.1)
-    pose = unicycle_step(np.array([0.0, 0.0, 0.0]), v, omega, 0.1)
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
+from cell.scenario import RobotSpec
 
-from world_sim.scenario import RobotSpec
-
-__all__ = ["OMEGA_STRAIGHT_EPS_RADPS", "clip_command", "unicycle_step", "wrap_angle"]
-
-OMEGA_STRAIGHT_EPS_RADPS = 1e-9  # [rad/s] below this |omega| the step is a straight line
-
-
-def wrap_angle(theta_rad: float) -> float:
-    """Wrap an angle to (-pi, pi] [rad]."""
-    w = math.remainder(theta_rad, 2.0 * math.pi)  # [-pi, pi]
-    return math.pi if w == -math.pi else w
-
-
-def unicycle_step(pose: np.ndarray, v_mps: float, omega_radps: float, dt_s: float) -> np.ndarray:
-    """Integrate constant ``(v, omega)`` over ``dt_s`` exactly (circular arc).
-
-    Args:
-        pose: ``(3,)`` ``[x, y, theta]`` [m, m, rad].
-        v_mps: Forward speed [m/s].
-        omega_radps: Turn rate [rad/s], CCW positive.
-        dt_s: Step length [s].
-
-    Returns:
-        New ``(3,)`` pose, theta wrapped to (-pi, pi].
-    """
-    x, y, th = float(pose[0]), float(pose[1]), float(pose[2])
-    if abs(omega_radps) < OMEGA_STRAIGHT_EPS_RADPS:
-        x += v_mps * dt_s * math.cos(th)
-        y += v_mps * dt_s * math.sin(th)
-        th_new = th + omega_radps * dt_s
-    else:
-        th_new = th + omega_radps * dt_s
-        r = v_mps / omega_radps  # [m] signed turning radius
-        x += r * (math.sin(th_new) - math.sin(th))
-        y -= r * (math.cos(th_new) - math.cos(th))
-    return np.array([x, y, wrap_angle(th_new)])
+__all__ = ["clip_command"]
 
 
 def clip_command(

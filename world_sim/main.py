@@ -12,6 +12,7 @@ import threading
 import time
 from pathlib import Path
 
+from cell.scenario import ScenarioError, load_scenario
 from protocol import keys
 from protocol.cli import (
     EXIT_COLLISION,
@@ -30,7 +31,6 @@ from protocol.session import (
     setup_logging,
 )
 from world_sim.node import WorldNode, WorldNodeConfig
-from world_sim.scenario import ScenarioError, load_scenario
 from world_sim.world import World, write_trajectory_csv
 
 log = logging.getLogger("world_sim")

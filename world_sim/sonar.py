@@ -16,26 +16,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from world_sim.scenario import SonarSpec
+from cell.geometry import sensor_angles
+from cell.scenario import SonarSpec
 
-__all__ = ["add_noise", "cast_ring", "ray_distances", "sensor_angles"]
+__all__ = ["add_noise", "cast_ring", "ray_distances"]
 
 _EMPTY_SEGMENTS = np.zeros((0, 4))
 _EMPTY_CIRCLES = np.zeros((0, 3))
-
-
-def sensor_angles(count: int) -> np.ndarray:
-    """Mounting angles of ``count`` sensors evenly spaced CCW around the rim.
-
-    Args:
-        count: Number of sensors, >= 1.
-
-    Returns:
-        ``(S,)`` angles [rad] relative to the robot heading; sensor 0 is 0 (forward).
-    """
-    if count < 1:
-        raise ValueError(f"sensor count must be >= 1, got {count}")
-    return np.arange(count, dtype=np.float64) * (2.0 * math.pi / count)
 
 
 class _Rays:

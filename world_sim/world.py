@@ -1,6 +1,6 @@
 """The world: robots, moving obstacles and walls advanced one control tick at a time.
 
-Gymnasium-like: build a :class:`World` from a :class:`~world_sim.scenario.Scenario`, read
+Gymnasium-like: build a :class:`World` from a :class:`~cell.scenario.Scenario`, read
 ``robot_states()`` / ``sonar(id)``, call ``step(commands)`` until ``done``. The world owns one
 ``np.random.Generator`` (sonar noise), so the same seed gives the same trajectory.
 
@@ -19,9 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from world_sim.kinematics import clip_command, unicycle_step
-from world_sim.obstacles import obstacle_state
-from world_sim.scenario import Scenario
+from cell.geometry import point_segment_distances, unicycle_step
+from cell.motion import obstacle_state
+from cell.scenario import Scenario
+from world_sim.kinematics import clip_command
 from world_sim.sonar import add_noise, cast_ring
 
 __all__ = [
@@ -32,7 +33,6 @@ __all__ = [
     "ObstacleTruth",
     "RobotTruth",
     "World",
-    "point_segment_distances",
     "write_trajectory_csv",
 ]
 
@@ -89,18 +89,6 @@ class Event:
     other_id: str | None
     x: float
     y: float
-
-
-def point_segment_distances(point: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Distances [m] from one ``(2,)`` point to each of ``(K, 4)`` segments -> ``(K,)``."""
-    a = segments[:, :2]
-    e = segments[:, 2:] - a
-    w = point - a
-    len_sq = np.einsum("ij,ij->i", e, e)
-    u = np.einsum("ij,ij->i", w, e) / np.where(len_sq > 0.0, len_sq, 1.0)
-    np.clip(u, 0.0, 1.0, out=u)
-    d = w - u[:, None] * e
-    return np.sqrt(np.einsum("ij,ij->i", d, d))
 
 
 class World:

@@ -6,7 +6,7 @@
 som:
   rows: 10                    # map height [nodes]
   cols: 10                    # map width [nodes]
-  weights_file: som_weights.npz  # in robot_agent/data/, written by `python -m robot_agent.train_som`
+  weights_file: som_weights.npz  # in robot_agent/data/, written by `python -m deploy.tuning.train_som`
   train:
     samples: 12000            # generated readings (a fifth is held back for the error report)
     holdout_fraction: 0.2

@@ -12,14 +12,14 @@ from pathlib import Path
 
 import pytest
 
-import world_sim.scenario
+import cell.scenario
+from cell.scenario import load_scenario as _load_by_path
+from cell.scenario import scenario_from_dict
 from deploy.inprocess import run_inprocess
 from tests.workcell_server.moving_scenes import moving_scenes
-from world_sim.scenario import load_scenario as _load_by_path
-from world_sim.scenario import scenario_from_dict
 
 # By path: under pytest, importlib.resources.files("world_sim") resolves to tests/world_sim.
-_SCENARIOS = Path(world_sim.scenario.__file__).resolve().parent / "scenarios"
+_SCENARIOS = Path(cell.scenario.__file__).resolve().parent / "scenarios"
 IMPAIRED = {"latency_ms": 200.0, "jitter_ms": 50.0, "loss": 0.1}
 # The goal is 1.15 (the paper: the robot kept its max speed). With C_t = 5.5 s and a 0.2 s
 # subgoal turn lead (workcell.yaml sweep) table1 takes 26.3 s = 1.143 x the 23 s lower bound.

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cell.motion import obstacle_state
+from cell.scenario import load_scenario, scenario_from_dict
 from deploy.suites import AREA_M, generate_suite, is_suite, random_scenario, suite_size, write_suite
-from world_sim.obstacles import obstacle_state
-from world_sim.scenario import load_scenario, scenario_from_dict
 
 
 def test_same_index_same_scenario_and_suites_are_prefixes() -> None:

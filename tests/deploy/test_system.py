@@ -109,7 +109,7 @@ def test_ctrl_c_stops_every_child(procs, tmp_path) -> None:
 
 def test_bad_scenario_exits_2_with_one_line(procs, tmp_path) -> None:
     bad = tmp_path / "bad.yaml"
-    bad.write_text((Path(__file__).parents[2] / "world_sim/scenarios/table1.yaml").read_text()
+    bad.write_text((Path(__file__).parents[2] / "cell/scenarios/table1.yaml").read_text()
                    .replace("max_speed: 0.3", "max_speed: 0"))
     code, text = run_deploy(procs, str(bad))
     assert code == 2
@@ -141,8 +141,8 @@ def test_two_robots_through_the_processes(procs, tmp_path) -> None:
 
 def test_inprocess_runner_matches_the_processes(procs, tmp_path) -> None:
     """deploy.inprocess wires the same node objects without Zenoh: same trajectory, byte for byte."""
+    from cell.scenario import load_scenario
     from deploy.inprocess import run_inprocess
-    from world_sim.scenario import load_scenario
     from world_sim.world import write_trajectory_csv
 
     out = tmp_path / "p"

@@ -1,7 +1,7 @@
 """Static test scenes not shipped with world_sim: U traps, doors, zigzags, post rooms.
 
 Each builder returns a scenario dict in file units (m, deg, s) for
-``world_sim.scenario.scenario_from_dict``; :func:`generated_scenes` draws them reproducibly
+``cell.scenario.scenario_from_dict``; :func:`generated_scenes` draws them reproducibly
 from one seed with these ranges (uniform; every opening is at least ``MIN_OPENING_M`` for the
 0.5 m robot):
 

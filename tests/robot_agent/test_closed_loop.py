@@ -6,15 +6,15 @@ from pathlib import Path
 
 import pytest
 
-import world_sim.scenario
-from robot_agent.closed_loop import run_closed_loop
+import cell.scenario
+from cell.scenario import load_scenario as _load_by_path
+from cell.scenario import scenario_from_dict
+from deploy.tuning.onboard_loop import run_closed_loop
 from robot_agent.fuzzy_planner import FuzzyPlanner
 from tests.robot_agent.static_scenes import generated_scenes, zigzag
-from world_sim.scenario import load_scenario as _load_by_path
-from world_sim.scenario import scenario_from_dict
 
 # By path: under pytest, importlib.resources.files("world_sim") resolves to tests/world_sim.
-_SCENARIOS = Path(world_sim.scenario.__file__).resolve().parent / "scenarios"
+_SCENARIOS = Path(cell.scenario.__file__).resolve().parent / "scenarios"
 
 
 def load_scenario(name: str):

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
+from cell.scenario import SonarSpec
 from robot_agent.config import ConfigError, default_config_path, load_config, parse_config
 from robot_agent.fuzzy_planner import FuzzyPlanner
-from world_sim.scenario import SonarSpec
 from world_sim.sonar import cast_ring
 
 SPEC = SonarSpec()

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from deploy.tuning.train_som import train
 from robot_agent.config import load_config
 from robot_agent.som import Som, grid_coords, topographic_error
-from robot_agent.train_som import train
 
 
 @pytest.fixture(scope="module")

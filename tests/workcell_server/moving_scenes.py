@@ -1,7 +1,7 @@
 """Moving-obstacle test scenes not shipped with world_sim, drawn reproducibly from a seed.
 
 Every scene is a scenario dict in file units (m, deg, s) for
-``world_sim.scenario.scenario_from_dict``. The robot drives a straight path from (0, 0) along
+``cell.scenario.scenario_from_dict``. The robot drives a straight path from (0, 0) along
 +x (except ``patrol``, a corridor like ``patrol_corridor``); each obstacle is aimed at a
 *meeting point* on that path and timed to arrive there within ``MEET_SLACK_S`` of the robot
 (as if the robot drove straight on at full speed), so every obstacle is a real conflict that

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from workcell_server.closed_loop import run_closed_loop
+from deploy.tuning.workcell_loop import run_closed_loop
 from workcell_server.config import load_workcell_config
 
-world_scenario = pytest.importorskip("world_sim.scenario")
+world_scenario = pytest.importorskip("cell.scenario")
 
 LOWER_BOUND_S = 23.0  # [s] 6.9 m at 0.3 m/s
 

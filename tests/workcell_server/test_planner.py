@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from cell.geometry import arc_pose
 from tests.workcell_server.views import mover, robot
 from workcell_server.collision_index import collision_index
 from workcell_server.config import WorkcellConfig
-from workcell_server.kinematics import arc_pose
 from workcell_server.planner import WorkcellPlanner
 
 DT_S = 0.1

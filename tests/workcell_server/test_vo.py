@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from cell.scenario import load_scenario
 from deploy.inprocess import run_inprocess
 from workcell_server.config import WorkcellConfig
 from workcell_server.main import main as workcell_main
@@ -18,7 +19,6 @@ from workcell_server.vo import (
     in_velocity_obstacle,
     time_to_contact,
 )
-from world_sim.scenario import load_scenario
 
 
 def test_time_to_contact_known_values() -> None:

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from world_sim.kinematics import clip_command, unicycle_step, wrap_angle
-from world_sim.scenario import RobotSpec
+from cell.geometry import unicycle_step, wrap_angle
+from cell.scenario import RobotSpec
+from world_sim.kinematics import clip_command
 
 
 def _spec(max_accel: float | None = None) -> RobotSpec:

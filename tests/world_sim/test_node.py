@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from cell.scenario import load_scenario
 from protocol import keys
 from protocol.messages import ObstacleTrack, RobotState, SonarScan, Tick, TickDone, VelocityCommand
 from world_sim.node import WorldNode, WorldNodeConfig
-from world_sim.scenario import load_scenario
 from world_sim.world import World
 
 CELL = "c"

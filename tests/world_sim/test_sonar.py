@@ -9,8 +9,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from world_sim.scenario import SonarSpec
-from world_sim.sonar import add_noise, cast_ring, ray_distances, sensor_angles
+from cell.geometry import sensor_angles
+from cell.scenario import SonarSpec
+from world_sim.sonar import add_noise, cast_ring, ray_distances
 
 NO_CIRCLES = np.zeros((0, 3))
 NO_SEGMENTS = np.zeros((0, 4))

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from world_sim.scenario import load_scenario, scenario_from_dict, scenario_to_yaml_dict
+from cell.scenario import load_scenario, scenario_from_dict, scenario_to_yaml_dict
 from world_sim.world import CONTACT_TOL_M, Command, World, write_trajectory_csv
 
 

@@ -8,7 +8,7 @@ import math
 import pytest
 import yaml
 
-from world_sim.scenario import (
+from cell.scenario import (
     ScenarioError,
     list_scenarios,
     load_scenario,

@@ -31,6 +31,7 @@ __all__ = [
     "SonarSpec",
     "list_scenarios",
     "load_scenario",
+    "scenario_bounds",
     "scenario_from_dict",
     "scenario_to_yaml_dict",
 ]
@@ -109,6 +110,22 @@ class Scenario:
             np.hstack((np.asarray(w[:-1]), np.asarray(w[1:]))) for w in self.walls if len(w) >= 2
         ]
         return np.vstack(parts).astype(np.float64) if parts else np.zeros((0, 4))
+
+
+def scenario_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
+    """Bounding box [m] of everything in the scenario: walls, robot starts and goals, obstacles."""
+    pts: list[tuple[float, float]] = []
+    for wall in scenario.walls:
+        pts.extend(wall)
+    for r in scenario.robots:
+        pts += [tuple(r.start), tuple(r.goal)]
+    for o in scenario.obstacles:
+        if o.start is not None:
+            pts.append(tuple(o.start))
+        if o.waypoints is not None:
+            pts.extend(o.waypoints)
+    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+    return (min(xs), min(ys), max(xs), max(ys))
 
 
 # --------------------------------------------------------------------------- file schema
@@ -384,11 +401,11 @@ def scenario_to_yaml_dict(s: Scenario) -> dict:
 
 
 def _scenario_dir() -> Path:
-    return Path(str(resources.files("world_sim") / "scenarios"))
+    return Path(str(resources.files("cell") / "scenarios"))
 
 
 def list_scenarios() -> list[str]:
-    """Names of the shipped scenarios (``world_sim/scenarios/*.yaml``), sorted."""
+    """Names of the shipped scenarios (``cell/scenarios/*.yaml``), sorted."""
     return sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
 
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from world_sim.obstacles import obstacle_state, obstacle_states
-from world_sim.scenario import ObstacleSpec
+from cell.motion import obstacle_state, obstacle_states
+from cell.scenario import ObstacleSpec
 
 
 def _wp(repeat: str) -> ObstacleSpec:

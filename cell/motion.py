@@ -17,7 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from world_sim.scenario import ObstacleSpec
+from cell.scenario import ObstacleSpec
 
 __all__ = ["obstacle_state", "obstacle_states"]
 

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from world_sim.scenario import SonarSpec
+from cell.scenario import SonarSpec
 from world_sim.sonar import add_noise, cast_ring
 
 __all__ = ["KINDS", "random_readings", "random_scene"]

@@ -5,8 +5,8 @@ Readings come from :mod:`robot_agent.scenes` cast with the simulator's sonar mod
 the quantization and topographic errors. Same seed, same weights.
 
 Example:
-    python -m robot_agent.train_som --seed 7 --size 10x10 --samples 12000
-    python -m robot_agent.train_som --out /tmp/som.npz --size 4x4 --samples 500
+    python -m deploy.tuning.train_som --seed 7 --size 10x10 --samples 12000
+    python -m deploy.tuning.train_som --out /tmp/som.npz --size 4x4 --samples 500
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from cell.scenario import SonarSpec
+from deploy.tuning.sonar_scenes import random_readings
 from robot_agent.config import PlannerConfig, TrainConfig, load_config
-from robot_agent.scenes import random_readings
 from robot_agent.som import (
     Som,
     SomMeta,
@@ -29,7 +30,6 @@ from robot_agent.som import (
     topographic_error,
     train_weights,
 )
-from world_sim.scenario import SonarSpec
 
 __all__ = ["TrainResult", "default_weights_path", "main", "train"]
 
@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     """CLI entry point; prints the held-back errors and the output path."""
     cfg = load_config()
     t = cfg.som.train
-    ap = argparse.ArgumentParser(prog="python -m robot_agent.train_som", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m deploy.tuning.train_som", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=t.seed, help=f"RNG seed (default {t.seed})")
     ap.add_argument("--size", type=_size, default=(cfg.som.rows, cfg.som.cols),

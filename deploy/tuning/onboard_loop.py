@@ -10,8 +10,8 @@ Example:
 
 from __future__ import annotations
 
+from cell.scenario import Scenario
 from robot_agent.fuzzy_planner import FuzzyPlanner
-from world_sim.scenario import Scenario
 from world_sim.world import Command, World
 
 __all__ = ["run_closed_loop"]

@@ -17,9 +17,9 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+from cell.scenario import Scenario
 from workcell_server.config import WorkcellConfig
 from workcell_server.planner import Decision, MoverView, RobotView, WorkcellPlanner
-from world_sim.scenario import Scenario
 from world_sim.world import Command, World
 
 STAMP_TOL_S = 1e-9  # [s] slack when picking the truth snapshot that is delay_s old
