@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import threading
@@ -19,13 +18,14 @@ import time
 from pathlib import Path
 
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
+from deploy.children import RunSpec
 from deploy.harness import RunOptions, run
 from deploy.plot import draw_map, read_trajectory
 from deploy.replay import replay
 from deploy.report import add_report_parser, cmd_report
-from deploy.summary import build_summary, format_summary
+from deploy.summary import ProcessReports, build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_argv, positive
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, positive
 from protocol.session import install_stop_signals
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES
@@ -71,6 +71,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def spec_from_args(args: argparse.Namespace, scenario_arg: str) -> RunSpec:
+    """The run ``deploy run`` flags ask for."""
+    return RunSpec(scenario_arg=scenario_arg, planner=args.planner, workcell=not args.no_workcell,
+                   workcell_strategy=args.workcell_strategy, horizon=args.horizon, seed=args.seed, mode=args.mode,
+                   speed=args.speed, latency_ms=args.latency_ms, jitter_ms=args.jitter_ms, loss=args.loss,
+                   burst=args.burst, cell=args.cell)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.scenario)
@@ -79,29 +87,23 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
-    wc_argv = [] if args.horizon is None else ["--horizon", str(args.horizon)]
-    wc_argv += ["--strategy", args.workcell_strategy]
-    options = {"seed": args.seed if args.seed is not None else scenario.seed, "mode": args.mode,
-               "planner": args.planner, "workcell": not args.no_workcell,
-               "workcell_strategy": None if args.no_workcell else args.workcell_strategy,
-               "latency_ms": args.latency_ms, "jitter_ms": args.jitter_ms, "loss": args.loss,
-               "horizon": args.horizon}
-    opts = RunOptions(scenario=scenario, scenario_arg=scenario_arg, out=out, mode=args.mode, speed=args.speed,
-                      planner=args.planner, workcell=not args.no_workcell, seed=args.seed,
-                      link_argv=link_argv(args), workcell_argv=wc_argv, cell=args.cell, quiet=args.quiet,
-                      record=args.record, record_metadata=options)
+    spec = spec_from_args(args, scenario_arg)
+    options = spec.options(scenario)
+    opts = RunOptions(spec, scenario, out, quiet=args.quiet, record=args.record, record_metadata=options)
     stop = threading.Event()
     install_stop_signals(stop)
     result = run(opts, stop)
-    summary = build_summary(out, scenario, result.processes, result.wall_time_s, result.failure, options)
-    summary["workcell_strategy"] = options["workcell_strategy"]
-    summary["ready_s"] = result.ready_s
+    recording = None
     if result.recording is not None:
-        summary["recording"] = {k: result.recording[k] for k in ("path", "messages", "bad_messages")}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        recording = {k: result.recording[k] for k in ("path", "messages", "bad_messages")}
+    summary = build_summary(options, scenario, ProcessReports.read(out, scenario), result.processes,
+                            result.wall_time_s, result.failure, workcell_strategy=options["workcell_strategy"],
+                            ready_s=result.ready_s, recording=recording)
+    summary.write(out / "summary.json")
     if not args.no_map and (out / "trajectory.csv").exists():
         draw_map(scenario, read_trajectory(out / "trajectory.csv"), out / "map.png",
-                 collisions=summary["collisions"], episodes=summary.get("intervention_episodes") or [])
+                 collisions=[c.model_dump() for c in summary.collisions],
+                 episodes=[e.model_dump() for e in summary.intervention_episodes or []])
     print(format_summary(summary))
     print(f"  results in {out}/ (summary.json, trajectory.csv{', map.png' if not args.no_map else ''}, logs/)")
     if result.recording is not None:

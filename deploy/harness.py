@@ -7,8 +7,8 @@ readiness, waits for the world to finish and stops every child, also on Ctrl-C o
 dies (naming it, with the tail of its log). With ``record`` set, the hub also records every bus
 message into an MCAP file (deploy.record).
 
-    result = run(RunOptions(scenario="table1", out=Path("runs/t1")))
-    result.exit_code, result.summary["outcome"]
+    result = run(RunOptions(RunSpec("table1"), load_scenario("table1"), out=Path("runs/t1")))
+    result.exit_code, result.ready_s
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from typing import Any
 import zenoh
 
 from cell.scenario import Scenario
+from deploy.children import RunSpec, child_plan
 from deploy.procs import ProcessGroup
 from deploy.record import BusRecorder
 from protocol import keys
@@ -40,17 +41,9 @@ POLL_S = 0.05  # [s] how often child exit codes are checked while waiting on eve
 
 @dataclass
 class RunOptions:
-    scenario: Scenario
-    scenario_arg: str  # what children load: a shipped name or a path
+    spec: RunSpec
+    scenario: Scenario  # the scenario spec.scenario_arg names, loaded
     out: Path
-    mode: str = "lockstep"
-    speed: float = 1.0
-    planner: str = "fuzzy"
-    workcell: bool = True
-    seed: int | None = None
-    link_argv: list[str] = field(default_factory=list)
-    workcell_argv: list[str] = field(default_factory=list)
-    cell: str = "cell1"
     quiet: bool = False
     record: Path | None = None  # MCAP file to record every bus message into
     record_metadata: dict[str, Any] = field(default_factory=dict)  # run options stored in the recording
@@ -93,26 +86,6 @@ def open_hub() -> tuple[zenoh.Session, str]:
     raise RuntimeError(f"could not open the Zenoh hub on a free loopback port: {last}")
 
 
-def child_plan(opts: RunOptions, endpoint: str) -> list[tuple[str, str, list[str], tuple[str, str]]]:
-    """(name, module, argv, liveliness (role, id)) of every child of the run."""
-    common = ["--connect", endpoint, "--zenoh-mode", "client", "--cell", opts.cell, "--mode", opts.mode]
-    seed = [] if opts.seed is None else ["--seed", str(opts.seed)]
-    out = ["--out", str(opts.out)]
-    plan = []
-    world = [opts.scenario_arg, *common, *seed, *out, "--speed", repr(opts.speed)]
-    if not opts.workcell:
-        world.append("--no-workcell")
-    plan.append(("world_sim", "world_sim", world, ("world", "world")))
-    for r in opts.scenario.robots:
-        argv = [opts.scenario_arg, "--robot", r.id, "--planner", opts.planner, *common, *seed, *out, *opts.link_argv]
-        plan.append((f"robot_agent.{r.id}", "robot_agent", argv, ("agent", r.id)))
-    if opts.workcell:
-        wc_seed = ["--seed", str(opts.seed if opts.seed is not None else opts.scenario.seed)]
-        argv = [*common, *wc_seed, *out, *opts.link_argv, *opts.workcell_argv]
-        plan.append(("workcell_server", "workcell_server", argv, ("workcell", "workcell")))
-    return plan
-
-
 def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     """Run one scenario through all processes; never leaves a child behind."""
     stop = stop or threading.Event()
@@ -128,7 +101,7 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     try:
         if opts.record is not None:  # subscribed before any child starts: nothing is missed
             recorder = BusRecorder(opts.record, opts.scenario, opts.record_metadata)
-            recorder.attach(hub, opts.cell)
+            recorder.attach(hub, opts.spec.cell)
         def on_alive(sample: zenoh.Sample) -> None:
             try:
                 pk = parse_key(str(sample.key_expr))
@@ -136,12 +109,12 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
                 return
             events.put((pk.role, pk.entity, sample.kind == zenoh.SampleKind.PUT))
 
-        alive_sub = hub.liveliness().declare_subscriber(keys.alive_pattern(opts.cell), on_alive, history=True)
+        alive_sub = hub.liveliness().declare_subscriber(keys.alive_pattern(opts.spec.cell), on_alive, history=True)
         with ProcessGroup(opts.out / "logs") as group:
-            plan = child_plan(opts, endpoint)
-            names = {who: name for name, _, _, who in plan}
-            for name, module, argv, _ in plan:
-                group.start(name, module, argv)
+            plan = child_plan(opts.spec, opts.scenario, endpoint, opts.out)
+            names = {(c.identity.role, c.identity.node_id): c.name for c in plan}
+            for c in plan:
+                group.start(c.name, c.module, c.argv)
             world = group.children[0]
             up: set[tuple[str, str]] = set()
             clean_exit_at: float | None = None

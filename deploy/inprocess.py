@@ -1,53 +1,45 @@
-"""Run a scenario with the real node logic of all three processes in one process, no Zenoh.
+"""Run a scenario with all of a run's nodes in one process, on the in-process bus.
 
-The world, agent and workcell nodes are the same classes the processes run; here a FIFO queue
-routes their outputs by key pattern instead of Zenoh. Lockstep only. Results match a lockstep
-run through the processes (same seed and flags -> same trajectory), so this is the fast path for
-tuning and for tests of the planners in closed loop.
+The same plan as the harness (:func:`deploy.children.child_plan`): each child's command line is
+parsed by that child's own parser and its node is built by that child's own ``build_node``; the
+nodes join a :class:`protocol.local.LocalBus`, which hosts them exactly as the Zenoh driver does
+(same decoding, dispatch, liveliness readiness and timers), and the summary comes from the same
+builder, fed the same process reports. Lockstep: the same scenario, seed and flags give the
+trajectory and summary.json of a run through the processes. The fast path for tuning and for
+closed-loop tests of the planners.
 
     result = run_inprocess(load_scenario("table1"), planner="fuzzy", latency_ms=200, loss=0.1)
-    result.summary["outcome"], result.world.trajectory_rows()
+    result.summary.outcome, result.world.trajectory_rows()
 """
 
 from __future__ import annotations
 
-from collections import deque
+import json
+import os
+import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
-from cell.scenario import Scenario, scenario_bounds
-from protocol.codec import decode, encode
-from protocol.link import BurstLoss, LinkImpairment, derive_seed
-from robot_agent.node import AgentConfig, AgentNode, RobotLimits
-from robot_agent.planners import make_planner
-from workcell_server.config import WorkcellConfig, load_workcell_config
-from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
-from workcell_server.strategy import StrategyPlanner
-from world_sim.node import WorldNode, WorldNodeConfig
+from cell.scenario import Scenario
+from deploy.children import ChildSpec, RunSpec, child_plan
+from deploy.summary import ProcessReports, RunSummary, build_summary
+from protocol.link import BurstLoss
+from protocol.local import LocalBus
+from protocol.runtime import NodeHost
+from robot_agent import main as agent_main
+from robot_agent.node import AgentNode
+from workcell_server import main as workcell_main
+from workcell_server.node import WorkcellNode
+from world_sim import main as world_main
 from world_sim.world import World
 
-MAX_EVENTS_PER_TICK = 10_000  # guards against a routing loop
-
-
-def key_matches(pattern: str, key: str) -> bool:
-    """Zenoh-style key matching for the patterns the nodes use ('*' = one chunk, '**' = any)."""
-    p, k = pattern.split("/"), key.split("/")
-
-    def match(i: int, j: int) -> bool:
-        if i == len(p):
-            return j == len(k)
-        if p[i] == "**":
-            return any(match(i + 1, jj) for jj in range(j, len(k) + 1))
-        if j == len(k):
-            return False
-        return (p[i] == "*" or p[i] == k[j]) and match(i + 1, j + 1)
-
-    return match(0, 0)
+EVENTS_PER_TICK_PER_NODE = 1_000  # bound on bus events (a routing-loop guard), far above a real tick's
 
 
 @dataclass
 class InprocessResult:
-    summary: dict[str, Any]
+    summary: RunSummary
     world: World
     agents: dict[str, AgentNode]
     workcell: WorkcellNode | None
@@ -62,74 +54,67 @@ def run_inprocess(
     jitter_ms: float = 0.0,
     loss: float = 0.0,
     burst: BurstLoss | None = None,
-    workcell_config: WorkcellConfig | None = None,
     workcell_strategy: str = "paper",
+    horizon: int | None = None,
     cell: str = "cell1",
-    wire: bool = True,
 ) -> InprocessResult:
-    """Run to the end in lockstep; ``wire`` passes every message through the codec as on the bus.
+    """Run ``scenario`` to the end in lockstep (see the module docstring)."""
+    spec = RunSpec(scenario_arg=scenario.name, planner=planner, workcell=workcell,
+                   workcell_strategy=workcell_strategy, horizon=horizon, seed=seed, latency_ms=latency_ms,
+                   jitter_ms=jitter_ms, loss=loss, burst=burst, cell=cell)
+    return run_spec(spec, scenario)
 
-    ``workcell_strategy`` is the workcell's decision rule: ``"paper"`` or ``"vo"``.
+
+def run_spec(spec: RunSpec, scenario: Scenario, out: Path | None = None) -> InprocessResult:
+    """Run one :class:`RunSpec` in process; with ``out``, write what the processes would write.
+
+    Raises:
+        RuntimeError: The run did not finish (the world's failure, e.g. a lockstep stall).
     """
-    seed = scenario.seed if seed is None else seed
-    world = World(scenario, seed=seed)
-    wnode = WorldNode(WorldNodeConfig(cell=cell, workcell=workcell), world)
-    bounds = scenario_bounds(scenario)
-    agents: dict[str, AgentNode] = {}
-    for r in scenario.robots:
-        limits = RobotLimits.from_spec(r)
-        down = LinkImpairment(latency_ms, jitter_ms, loss, burst, derive_seed(seed, "link"))
-        agents[r.id] = AgentNode(AgentConfig(cell=cell, robot=limits, downlink=down, bounds=bounds),
-                                 make_planner(planner, sonar_count=scenario.sonar.count))
-    wc = None
-    if workcell:
-        up = LinkImpairment(latency_ms, jitter_ms, loss, burst, link_seed(seed))
-        wc = WorkcellNode(WorkcellNodeConfig(cell=cell, uplink=up),
-                          StrategyPlanner(workcell_config or load_workcell_config(), workcell_strategy))
-    nodes: list[Any] = [wnode, *agents.values()] + ([wc] if wc is not None else [])
-    routes = [(n, n.patterns()) for n in nodes]
-    by_key: dict[str, list[Any]] = {}
-    queue: deque[tuple[str, Any]] = deque()
+    if spec.mode != "lockstep":
+        raise ValueError("the in-process runner runs lockstep only")
+    t0 = time.monotonic()
+    bus = LocalBus(spec.cell)
+    joined = _join(bus, spec, scenario)
+    by_module = {c.module: h for c, h in joined}
+    world, workcell = by_module["world_sim"], by_module.get("workcell_server")
+    agents = {h.node.config.robot.id: h for c, h in joined if c.module == "robot_agent"}
+    ticks = round(scenario.duration_s / scenario.dt_s) + 2
+    bus.run(until=lambda: False, max_events=EVENTS_PER_TICK_PER_NODE * ticks * len(bus.hosts))
+    if world.node.failure is not None or not world.node.done:
+        raise RuntimeError(f"in-process run failed: {world.node.failure or 'did not finish'}")
+    reports = ProcessReports(
+        world=_as_json(world_main.report(world.node, world.counters(), bus.clock())),
+        agents={rid: _as_json(agent_main.report(h.node, h.counters())) for rid, h in agents.items()},
+        workcell=None if workcell is None else _as_json(
+            workcell_main.report(workcell.node, workcell.counters(), spec.workcell_strategy)))
+    pid = os.getpid()
+    processes = [{"name": c.name, "pid": pid, "exit_code": 0} for c, _ in joined]
+    options = spec.options(scenario)
+    summary = build_summary(options, scenario, reports, processes, time.monotonic() - t0, None,
+                            workcell_strategy=options["workcell_strategy"])
+    if out is not None:
+        world_main.write_outputs(world.node, reports.world or {}, out)
+        summary.write(out / "summary.json")
+    return InprocessResult(summary, world.node.world, {rid: h.node for rid, h in agents.items()},
+                           None if workcell is None else workcell.node)
 
-    def post(outputs: list[tuple[str, Any]]) -> None:
-        for key, msg in outputs:
-            queue.append((key, decode(encode(msg)) if wire else msg))
 
-    post(wnode.start(0.0))
-    for r in scenario.robots:
-        post(wnode.on_alive("agent", r.id, True, 0.0))
-    if workcell:
-        post(wnode.on_alive("workcell", "workcell", True, 0.0))
-    events = 0
-    while queue and not wnode.done:
-        key, msg = queue.popleft()
-        subscribers = by_key.get(key)
-        if subscribers is None:  # the set of keys is small and fixed: match each once
-            subscribers = by_key[key] = [n for n, pats in routes if any(key_matches(p, key) for p in pats)]
-        for node in subscribers:
-            post(node.on_message(key, msg, 0.0))
-        events += 1
-        if events > MAX_EVENTS_PER_TICK * (world.tick + 1):
-            raise RuntimeError("in-process run is not making progress")
-    if not wnode.done:
-        raise RuntimeError(f"in-process run stalled at tick {world.tick}: waiting for {wnode._waiting_for()}")
-    ws = world.summary()
-    per = list(ws["robots"].values())
-    summary = {
-        "scenario": scenario.name, "seed": seed, "planner": planner, "workcell": workcell,
-        "outcome": ws["outcome"], "sim_time_s": ws["sim_time_s"], "ticks": ws["ticks"],
-        "time_to_goal_s": max(r["time_to_goal_s"] for r in per) if all(r["time_to_goal_s"] is not None for r in per)
-        else None,
-        "lower_bound_s": max(r["lower_bound_s"] for r in per),
-        "min_clearance_m": min(r["min_clearance_m"] for r in per),
-        "collisions": [dict(c, robot_id=rid) for rid, r in ws["robots"].items() for c in r["collisions"]],
-        "interventions": sum(a.counters.subgoals_applied for a in agents.values()),
-        "intervention_ticks": sum(r["interventions"] for r in per),
-        "robots": ws["robots"],
-    }
-    t = summary["time_to_goal_s"]
-    summary["time_ratio"] = t / summary["lower_bound_s"] if t is not None and summary["lower_bound_s"] else None
-    if wc is not None:
-        summary["workcell"] = wc.stats()
-    return InprocessResult(summary, world, agents, wc)
+def _join(bus: LocalBus, spec: RunSpec, scenario: Scenario) -> list[tuple[ChildSpec, NodeHost]]:
+    """Build every child's node from its own command line and join it to the bus."""
+    joined = []
+    for child in child_plan(spec, scenario, endpoint=None, out=None):
+        args = child.args()
+        if child.module == "world_sim":
+            node: Any = world_main.build_node(args, scenario)
+        elif child.module == "robot_agent":
+            node = agent_main.build_node(args, scenario)
+        else:
+            node = workcell_main.build_node(args)
+        joined.append((child, bus.join(node)))
+    return joined
 
+
+def _as_json(report: dict[str, Any]) -> dict[str, Any]:
+    """A process report as it reads back from its file."""
+    return json.loads(json.dumps(report, default=str))

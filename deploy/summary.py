@@ -1,20 +1,175 @@
-"""Assemble a run's summary.json from what each process wrote on exit.
+"""The run summary: one typed record, built once from what each process reports, for both drivers.
 
-world.json (world_sim: outcome, per-robot metrics), agent-<id>.json (downlink and subgoal counters)
-and workcell.json (uplink, collision indices, interventions) are merged into one flat-ish record.
+Each process reports on exit (world_sim: world.json with the outcome and per-robot metrics;
+robot_agent: agent-<id>.json with downlink and subgoal counters; workcell_server: workcell.json
+with the uplink, collision indices and interventions). :func:`build_summary` merges those
+reports into a :class:`RunSummary`, whether they come from files (the processes) or from memory
+(the in-process runner); summary.json is that record, and sweeps read it back with
+:meth:`RunSummary.read`.
 
-    summary = build_summary(out_dir, scenario, result, mode="lockstep")
+    summary = build_summary(spec, scenario, ProcessReports.read(out, scenario), processes, 12.3, None)
+    summary.write(out / "summary.json"); RunSummary.read(out / "summary.json").outcome
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pydantic import BaseModel, ConfigDict
+
 from cell.scenario import Scenario
 from protocol.link import LinkStats
+
+Outcome = str  # reached | collision | timeout | running | failed
+
+
+class _Record(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Collision(_Record):
+    t: float  # [s]
+    other_id: str | None
+    x: float  # [m]
+    y: float  # [m]
+    robot_id: str | None = None
+
+
+class RobotResult(_Record):
+    """One robot's outcome and metrics (from the world)."""
+
+    outcome: Outcome
+    time_to_goal_s: float | None
+    path_length_m: float
+    min_clearance_m: float
+    collisions: list[Collision]
+    interventions: int  # ticks steered by a workcell subgoal
+    subgoal_episodes: int
+    lower_bound_s: float  # straight line / top speed
+
+
+class LinkTotals(_Record):
+    sent: int = 0
+    dropped: int = 0
+    delivered: int = 0
+    mean_delay_s: float | None = None
+    max_delay_s: float | None = None
+
+
+class LinkSummary(_Record):
+    latency_ms: float | None = None
+    jitter_ms: float | None = None
+    loss: float | None = None
+    uplink: LinkTotals | None = None
+    downlink: LinkTotals | None = None
+
+
+class SubgoalCounters(_Record):
+    subgoals_received: int | None = None
+    subgoals_applied: int | None = None
+    subgoals_applied_ticks: int | None = None
+    subgoals_stale: int | None = None
+    subgoals_invalid: int | None = None
+    subgoals_unknown_sender: int | None = None
+
+
+class ProcessExit(_Record):
+    name: str
+    pid: int | None
+    exit_code: int | None
+
+
+class MinIndex(_Record):
+    c_s: float | None  # [s] None = never closing
+    t_s: float | None
+    robot_id: str | None
+
+
+class DataAge(_Record):
+    mean: float | None
+    max: float | None
+
+
+class EpisodeRecord(_Record):
+    t_s: float
+    t_end_s: float
+    robot_id: str
+    obstacle_id: str | None
+    c_s: float | None = None
+    obstacles: dict[str, int]
+    subgoals: int
+
+
+class Recording(_Record):
+    path: str
+    messages: int
+    bad_messages: int
+
+
+class RunSummary(_Record):
+    """summary.json. Fields after ``robots`` are the workcell's (None without one) and the harness's."""
+
+    scenario: str
+    scenario_source: str | None = None
+    seed: int | None = None
+    mode: str | None = None
+    planner: str | None = None
+    workcell: bool | None = None
+    outcome: Outcome
+    failure: str | None = None
+    sim_time_s: float | None = None
+    time_to_goal_s: float | None = None
+    lower_bound_s: float | None = None
+    path_length_m: float | None = None
+    min_clearance_m: float | None = None
+    collisions: list[Collision] = []
+    interventions: int = 0  # distinct subgoals applied, over all robots
+    intervention_ticks: int = 0
+    ticks: int | None = None
+    late_commands: int | None = None
+    wall_time_s: float | None = None
+    sim_wall_time_s: float | None = None
+    link: LinkSummary = LinkSummary()
+    subgoals: dict[str, SubgoalCounters] = {}
+    bad_messages: int = 0
+    processes: list[ProcessExit] = []
+    robots: dict[str, RobotResult] = {}
+    time_ratio: float | None = None  # time to goal / lower bound
+    min_collision_index: dict[str, MinIndex] | None = None
+    data_age_s: DataAge | None = None
+    intervention_episodes: list[EpisodeRecord] | None = None
+    subgoals_sent: dict[str, int] | None = None
+    subgoals_by_obstacle: dict[str, int] | None = None
+    workcell_strategy: str | None = None
+    ready_s: float | None = None  # [s] wall time until every process was up
+    recording: Recording | None = None
+
+    def write(self, path: Path) -> None:
+        path.write_text(self.model_dump_json(indent=2) + "\n")
+
+    @classmethod
+    def read(cls, path: Path) -> RunSummary:
+        """Raises OSError or pydantic.ValidationError (a ValueError)."""
+        return cls.model_validate_json(path.read_text())
+
+
+@dataclass(frozen=True)
+class ProcessReports:
+    """What each process reported (JSON objects), None where a process wrote nothing."""
+
+    world: dict[str, Any] | None
+    agents: dict[str, dict[str, Any] | None]  # robot id -> report
+    workcell: dict[str, Any] | None
+
+    @classmethod
+    def read(cls, out: Path, scenario: Scenario) -> ProcessReports:
+        """From world.json, agent-<id>.json and workcell.json in ``out``."""
+        return cls(_load(out / "world.json"), {r.id: _load(out / f"agent-{r.id}.json") for r in scenario.robots},
+                   _load(out / "workcell.json"))
 
 
 def _load(path: Path) -> dict[str, Any] | None:
@@ -24,102 +179,93 @@ def _load(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def _link_total(parts: list[dict[str, Any]]) -> dict[str, Any]:
+def _link_total(parts: list[dict[str, Any]]) -> LinkTotals:
     total = LinkStats()
     for p in parts:
         n = p.get("delivered", 0)
         mean = p.get("mean_delay_s") or 0.0
         total = total.merge(LinkStats(p.get("sent", 0), p.get("dropped", 0), n, mean * n, p.get("max_delay_s") or 0.0))
     d = total.as_dict()
-    return {k: d[k] for k in ("sent", "dropped", "delivered", "mean_delay_s", "max_delay_s")}
+    return LinkTotals(**{k: d[k] for k in ("sent", "dropped", "delivered", "mean_delay_s", "max_delay_s")})
 
 
-def build_summary(out: Path, scenario: Scenario, processes: list[dict[str, Any]], wall_time_s: float,
-                  failure: str | None, options: dict[str, Any]) -> dict[str, Any]:
-    world = _load(out / "world.json") or {}
-    ws = world.get("world", {})
-    robots: dict[str, dict[str, Any]] = ws.get("robots", {})
-    agents = {r.id: _load(out / f"agent-{r.id}.json") or {} for r in scenario.robots}
-    workcell = _load(out / "workcell.json")
+def _workcell_fields(workcell: dict[str, Any] | None) -> dict[str, Any]:
+    if workcell is None:
+        return {}
+    keys = ("min_collision_index", "data_age_s", "intervention_episodes", "subgoals_sent", "subgoals_by_obstacle")
+    return {k: workcell.get(k) for k in keys}
+
+
+def _robot_totals(robots: dict[str, RobotResult]) -> dict[str, Any]:
     per = list(robots.values())
-    reached = [r.get("time_to_goal_s") for r in per]
-    collisions = [dict(c, robot_id=rid) for rid, r in robots.items() for c in r.get("collisions", [])]
-    clearances = [r["min_clearance_m"] for r in per if r.get("min_clearance_m") is not None]
-    summary: dict[str, Any] = {
-        "scenario": scenario.name,
-        "scenario_source": scenario.source,
-        "seed": world.get("seed", options.get("seed")),
-        "mode": options.get("mode"),
-        "planner": options.get("planner"),
-        "workcell": options.get("workcell"),
-        "outcome": ws.get("outcome", "failed") if failure is None else "failed",
-        "failure": failure,
-        "sim_time_s": ws.get("sim_time_s"),
-        "time_to_goal_s": max(reached) if per and all(t is not None for t in reached) else None,
-        "lower_bound_s": max((r.get("lower_bound_s") or 0.0) for r in per) if per else None,
-        "path_length_m": sum(r.get("path_length_m", 0.0) for r in per) if per else None,
-        "min_clearance_m": min(clearances) if clearances else None,
-        "collisions": collisions,
-        "interventions": sum(int(a.get("subgoals_applied", 0)) for a in agents.values() if a),
-        "intervention_ticks": sum(r.get("interventions", 0) for r in per),
-        "ticks": world.get("ticks", ws.get("ticks")),
-        "late_commands": world.get("late_commands"),
-        "wall_time_s": round(wall_time_s, 3),
-        "sim_wall_time_s": world.get("wall_time_s"),
-        "link": {
-            "latency_ms": options.get("latency_ms"), "jitter_ms": options.get("jitter_ms"),
-            "loss": options.get("loss"),
-            "uplink": _link_total([(workcell or {}).get("uplink", {})]) if workcell else None,
-            "downlink": _link_total([a.get("downlink", {}) for a in agents.values() if a]),
-        },
-        "subgoals": {rid: {k: a.get(k) for k in ("subgoals_received", "subgoals_applied", "subgoals_applied_ticks", "subgoals_stale",
-                                                  "subgoals_invalid", "subgoals_unknown_sender")}
-                     for rid, a in agents.items() if a},
-        "bad_messages": sum(int(x.get("bad_messages", 0)) for x in [world, workcell or {}, *agents.values()]),
-        "processes": processes,
-        "robots": robots,
+    reached = [r.time_to_goal_s for r in per]
+    t_goal = max(reached) if per and all(t is not None for t in reached) else None  # type: ignore[type-var]
+    bound = max(r.lower_bound_s for r in per) if per else None
+    return {
+        "time_to_goal_s": t_goal,
+        "lower_bound_s": bound,
+        "path_length_m": sum(r.path_length_m for r in per) if per else None,
+        "min_clearance_m": min(r.min_clearance_m for r in per) if per else None,
+        "collisions": [c.model_copy(update={"robot_id": rid}) for rid, r in robots.items() for c in r.collisions],
+        "intervention_ticks": sum(r.interventions for r in per),
+        "time_ratio": t_goal / bound if t_goal is not None and bound else None,
     }
-    if summary["time_to_goal_s"] is not None and summary["lower_bound_s"]:
-        summary["time_ratio"] = summary["time_to_goal_s"] / summary["lower_bound_s"]
-    else:
-        summary["time_ratio"] = None
-    if workcell is not None:
-        summary["min_collision_index"] = workcell.get("min_collision_index")
-        summary["data_age_s"] = workcell.get("data_age_s")
-        summary["intervention_episodes"] = workcell.get("intervention_episodes")
-        summary["subgoals_sent"] = workcell.get("subgoals_sent")
-        summary["subgoals_by_obstacle"] = workcell.get("subgoals_by_obstacle")
-    return summary
 
 
-def format_summary(s: dict[str, Any]) -> str:
+_SUBGOAL_KEYS = tuple(SubgoalCounters.model_fields)
+
+
+def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessReports,
+                  processes: list[dict[str, Any]], wall_time_s: float, failure: str | None,
+                  **harness: Any) -> RunSummary:
+    """Merge the process reports of one run (``options``: RunSpec.options; ``harness``: the
+    harness's own fields, e.g. ``workcell_strategy``, ``ready_s``, ``recording``)."""
+    world = reports.world or {}
+    ws = world.get("world", {})
+    robots = {rid: RobotResult.model_validate(r) for rid, r in ws.get("robots", {}).items()}
+    agents = {rid: a for rid, a in reports.agents.items() if a}
+    wc = reports.workcell
+    link = LinkSummary(latency_ms=options.get("latency_ms"), jitter_ms=options.get("jitter_ms"),
+                       loss=options.get("loss"), uplink=_link_total([wc.get("uplink", {})]) if wc else None,
+                       downlink=_link_total([a.get("downlink", {}) for a in agents.values()]))
+    return RunSummary(
+        scenario=scenario.name, scenario_source=scenario.source, seed=world.get("seed", options.get("seed")),
+        mode=options.get("mode"), planner=options.get("planner"), workcell=options.get("workcell"),
+        outcome=ws.get("outcome", "failed") if failure is None else "failed", failure=failure,
+        sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots),
+        interventions=sum(int(a.get("subgoals_applied", 0)) for a in agents.values()),
+        ticks=world.get("ticks", ws.get("ticks")), late_commands=world.get("late_commands"),
+        wall_time_s=round(wall_time_s, 3), sim_wall_time_s=world.get("wall_time_s"), link=link,
+        subgoals={rid: SubgoalCounters(**{k: a.get(k) for k in _SUBGOAL_KEYS}) for rid, a in agents.items()},
+        bad_messages=sum(int(x.get("bad_messages", 0)) for x in [world, wc or {}, *agents.values()]),
+        processes=[ProcessExit(**p) for p in processes], robots=robots, **_workcell_fields(wc), **harness)
+
+
+def format_summary(s: RunSummary) -> str:
     """A few lines for a person."""
     def num(v: Any, unit: str = "", fmt: str = ".2f") -> str:
         return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:{fmt}}{unit}"
 
     lines = [
-        f"{s['scenario']}: {s['outcome'].upper()}  (planner {s.get('planner')}, "
-        f"{'with' if s.get('workcell') else 'no'} workcell, {s['mode']}, seed {s['seed']})",
-        f"  time to goal {num(s['time_to_goal_s'], ' s', '.1f')} (lower bound {num(s['lower_bound_s'], ' s', '.1f')}, "
-        f"ratio {num(s.get('time_ratio'), '', '.3f')}), sim time {num(s['sim_time_s'], ' s', '.1f')}, "
-        f"{s['ticks']} ticks in {num(s['wall_time_s'], ' s', '.1f')} wall",
-        f"  path {num(s['path_length_m'], ' m')}, min clearance {num(s['min_clearance_m'], ' m', '.3f')}, "
-        f"collisions {len(s['collisions'])}, interventions {s['interventions']} subgoals applied "
-        f"({s['intervention_ticks']} ticks)",
+        f"{s.scenario}: {s.outcome.upper()}  (planner {s.planner}, "
+        f"{'with' if s.workcell else 'no'} workcell, {s.mode}, seed {s.seed})",
+        f"  time to goal {num(s.time_to_goal_s, ' s', '.1f')} (lower bound {num(s.lower_bound_s, ' s', '.1f')}, "
+        f"ratio {num(s.time_ratio, '', '.3f')}), sim time {num(s.sim_time_s, ' s', '.1f')}, "
+        f"{s.ticks} ticks in {num(s.wall_time_s, ' s', '.1f')} wall",
+        f"  path {num(s.path_length_m, ' m')}, min clearance {num(s.min_clearance_m, ' m', '.3f')}, "
+        f"collisions {len(s.collisions)}, interventions {s.interventions} subgoals applied "
+        f"({s.intervention_ticks} ticks)",
     ]
-    for c in s["collisions"]:
-        lines.append(f"  collision: {c.get('robot_id')} with {c.get('other_id')} at t={c.get('t'):.1f} s "
-                     f"({c.get('x'):.2f}, {c.get('y'):.2f})")
-    for ep in s.get("intervention_episodes") or []:
-        causes = ", ".join(f"{k} ({v})" for k, v in (ep.get("obstacles") or {}).items())
-        lines.append(f"  intervention: t={ep['t_s']:.1f}-{ep.get('t_end_s', ep['t_s']):.1f} s {ep['robot_id']}: "
-                     f"{ep.get('subgoals', 1)} subgoals, caused by {causes or ep.get('obstacle_id')}")
-    link = s["link"]
-    for d in ("uplink", "downlink"):
-        st = link.get(d)
-        if st and st.get("sent"):
-            lines.append(f"  {d}: sent {st['sent']}, dropped {st['dropped']}, delivered {st['delivered']}, "
-                         f"mean delay {num((st.get('mean_delay_s') or 0) * 1e3, ' ms', '.0f')}")
-    if s.get("failure"):
-        lines.append(f"  FAILURE: {s['failure']}")
+    for c in s.collisions:
+        lines.append(f"  collision: {c.robot_id} with {c.other_id} at t={c.t:.1f} s ({c.x:.2f}, {c.y:.2f})")
+    for ep in s.intervention_episodes or []:
+        causes = ", ".join(f"{k} ({v})" for k, v in ep.obstacles.items())
+        lines.append(f"  intervention: t={ep.t_s:.1f}-{ep.t_end_s:.1f} s {ep.robot_id}: "
+                     f"{ep.subgoals} subgoals, caused by {causes or ep.obstacle_id}")
+    for name, st in (("uplink", s.link.uplink), ("downlink", s.link.downlink)):
+        if st is not None and st.sent:
+            lines.append(f"  {name}: sent {st.sent}, dropped {st.dropped}, delivered {st.delivered}, "
+                         f"mean delay {num((st.mean_delay_s or 0) * 1e3, ' ms', '.0f')}")
+    if s.failure:
+        lines.append(f"  FAILURE: {s.failure}")
     return "\n".join(lines)

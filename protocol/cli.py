@@ -67,24 +67,46 @@ def link_from_args(args: argparse.Namespace, seed: int) -> LinkImpairment:
                           burst=args.burst, seed=seed)
 
 
-def link_argv(args: argparse.Namespace) -> list[str]:
-    """The same link flags, to pass on to a child process."""
-    argv = ["--latency-ms", repr(args.latency_ms), "--jitter-ms", repr(args.jitter_ms), "--loss", repr(args.loss)]
-    if args.burst is not None:
-        b = args.burst
-        argv += ["--burst", f"{b.p_enter!r},{b.p_exit!r},{b.loss_bad!r}"]
-    return argv
+
+def child_argv(parser: argparse.ArgumentParser, **values: object) -> list[str]:
+    """The command line on which ``parser`` fills ``values`` and leaves the rest at its defaults.
+
+    The parent that starts a child process builds the child's options with the child's own
+    parser: keys are the parser's ``dest`` names (an unknown one is a ``ValueError``), values as
+    the parser produces them (numbers, paths, lists for repeatable flags, ``None``, booleans
+    for ``store_true`` flags). Positionals come first, in the parser's order.
+
+        argv = child_argv(build_parser(), scenario="table1", seed=3, no_workcell=True)
+    """
+    actions = {a.dest: a for a in parser._actions if a.dest != argparse.SUPPRESS and a.dest != "help"}
+    unknown = sorted(set(values) - set(actions))
+    if unknown:
+        raise ValueError(f"{parser.prog}: no option {', '.join(unknown)}")
+    positional: list[str] = []
+    optional: list[str] = []
+    for dest, action in actions.items():
+        if dest not in values:
+            continue
+        value = values[dest]
+        if not action.option_strings:
+            positional.append(_argv_text(value))
+            continue
+        if value == action.default or value is None:
+            continue
+        flag = max(action.option_strings, key=len)
+        if isinstance(action, argparse._StoreTrueAction):
+            optional += [flag] if value else []
+        elif isinstance(action, argparse._AppendAction):
+            for item in value:  # type: ignore[attr-defined]
+                optional += [flag, _argv_text(item)]
+        else:
+            optional += [flag, _argv_text(value)]
+    return positional + optional
 
 
-def transport_argv(args: argparse.Namespace) -> list[str]:
-    """The transport flags, to pass on to a child process."""
-    argv = ["--cell", args.cell]
-    for ep in args.connect:
-        argv += ["--connect", ep]
-    for ep in args.listen:
-        argv += ["--listen", ep]
-    if args.zenoh_config:
-        argv += ["--zenoh-config", args.zenoh_config]
-    if args.zenoh_mode:
-        argv += ["--zenoh-mode", args.zenoh_mode]
-    return argv
+def _argv_text(value: object) -> str:
+    if isinstance(value, float):
+        return repr(value)  # round-trips exactly
+    if isinstance(value, BurstLoss):
+        return f"{value.p_enter!r},{value.p_exit!r},{value.loss_bad!r}"
+    return str(value)

@@ -8,8 +8,11 @@ Layout (``<cell>`` is the workcell name, ``<id>`` a robot or obstacle id)::
     fms/<cell>/heartbeat/<role>/<id>
     fms/<cell>/alive/<role>/<id>        (liveliness tokens)
 
+The identities of the processes (``world``, ``workcell``, ``agent.<robot id>``) are defined here
+too: they are the sender of every message, the liveliness token and the heartbeat key.
+
     key = robot_key("cell1", "amr1", "state")   # 'fms/cell1/robot/amr1/state'
-    parse_key(key)                              # ParsedKey(cell='cell1', kind='robot', ...)
+    agent_identity("amr1").alive_key("cell1")   # 'fms/cell1/alive/agent/amr1'
 """
 
 from __future__ import annotations
@@ -77,14 +80,39 @@ def obstacle_pattern(cell: str) -> str:
     return f"{ROOT}/{_chunk(cell, 'cell')}/obstacle/*/track"
 
 
-def sim_pattern(cell: str) -> str:
-    """Selector matching the sim topics of a cell."""
-    return f"{ROOT}/{_chunk(cell, 'cell')}/sim/*"
-
-
 def cell_pattern(cell: str) -> str:
     """Selector matching everything of a cell."""
     return f"{ROOT}/{_chunk(cell, 'cell')}/**"
+
+
+@dataclass(frozen=True)
+class Identity:
+    """Who a process is on the bus: its role and id; ``name`` is the sender of its messages."""
+
+    role: Literal["world", "agent", "workcell", "harness"]
+    node_id: str
+
+    @property
+    def name(self) -> str:
+        """``world``, ``workcell`` or ``agent.<robot id>``."""
+        return f"agent.{self.node_id}" if self.role == "agent" else self.node_id
+
+    def alive_key(self, cell: str) -> str:
+        """Key of this process's liveliness token."""
+        return alive_key(cell, self.role, self.node_id)
+
+    def heartbeat_key(self, cell: str) -> str:
+        """Key this process publishes its heartbeats on."""
+        return heartbeat_key(cell, self.role, self.node_id)
+
+
+WORLD = Identity("world", "world")
+WORKCELL = Identity("workcell", "workcell")
+
+
+def agent_identity(robot_id: str) -> Identity:
+    """The onboard computer of robot ``robot_id``."""
+    return Identity("agent", _chunk(robot_id, "robot id"))
 
 
 def _role(role: str) -> str:

@@ -1,12 +1,19 @@
-"""The seam between node logic and Zenoh: nodes are plain objects fed events, returning messages.
+"""The seam between node logic and a bus: nodes are plain objects fed events, returning messages.
 
-A node implements ``start()``, ``on_message(key, msg, now)``, ``on_alive(role, node_id, present,
-now)``, ``on_timer(now)``, ``next_wakeup()`` and ``done``; each returns a list of ``(key, message)``
-to publish. ``run_node`` wires one to a session; the node never touches Zenoh itself, so it can be
-tested with a list of events and no middleware.
+A node has an ``identity`` (:class:`protocol.keys.Identity`), ``patterns()`` (the keys it
+subscribes to), ``watch_liveliness`` (whether it wants the cell's liveliness events),
+``start(now)``, ``on_message(key, msg, now)``, ``on_alive(role, node_id, present, now)``,
+``on_timer(now)``, ``next_wakeup()`` and ``done``; each callback returns a list of
+``(key, message)`` to publish. The node never touches a bus itself.
 
-    node = MyNode(...); stop = threading.Event()
-    with open_session(conf) as session: run_node(session, node, [pattern], stop, alive_key)
+:class:`NodeHost` is everything between a node and a bus, whichever bus: it decodes samples
+(counting bad ones), runs the node under one lock, encodes and publishes what it returns, runs
+its timers and sends its heartbeats. Two drivers feed hosts: :func:`run_node` here, on a Zenoh
+session (one process), and :class:`protocol.local.LocalBus` (all nodes in one process, no
+network) - so a test of one is a test of the other.
+
+    stop = threading.Event()
+    with open_session(conf) as session: counters = run_node(session, node, cell, stop)
 """
 
 from __future__ import annotations
@@ -14,29 +21,46 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
 
 import zenoh
 
+from protocol import keys
 from protocol.codec import ProtocolError, decode, encode
-from protocol.keys import parse_key
+from protocol.keys import Identity, parse_key
 from protocol.messages import Heartbeat, Message
 
 log = logging.getLogger(__name__)
 Outputs = list[tuple[str, Message]]
-IDLE_WAKEUP_S = 0.1  # the loop checks the stop flag at least this often
-HEARTBEAT_S = 1.0  # [s] wall time between heartbeats
+IDLE_WAKEUP_S = 0.1  # [s] a node's timer runs at least this often
+HEARTBEAT_S = 1.0  # [s] between heartbeats
 
 
 class Node(Protocol):
+    identity: Identity
+    watch_liveliness: bool
     done: bool
 
+    def patterns(self) -> list[str]: ...
     def start(self, now: float) -> Outputs: ...
     def on_message(self, key: str, msg: Message, now: float) -> Outputs: ...
     def on_alive(self, role: str, node_id: str, present: bool, now: float) -> Outputs: ...
     def on_timer(self, now: float) -> Outputs: ...
     def next_wakeup(self) -> float | None: ...
+
+
+@dataclass(frozen=True)
+class TransportCounters:
+    """What crossed the bus for one node."""
+
+    received: int  # samples handed to the host
+    published: int  # messages the node published (heartbeats included)
+    bad_messages: int  # samples that did not decode
+
+    def as_dict(self) -> dict[str, int]:
+        return {"received": self.received, "published": self.published, "bad_messages": self.bad_messages}
 
 
 class BadMessageCounter:
@@ -51,134 +75,156 @@ class BadMessageCounter:
             log.warning("dropped bad message #%d on %s: %s", self.count, key, err)
 
 
-class Bus:
-    """Publishing side: caches one publisher per key."""
+class NodeHost:
+    """One node on a bus: decoding, dispatch under one lock, publishing, timers, heartbeats.
 
-    def __init__(self, session: zenoh.Session) -> None:
-        self._session = session
-        self._publishers: dict[str, zenoh.Publisher] = {}
-        self.published = 0
+    Args:
+        node: The node logic.
+        publish: Sends one encoded payload on a key.
+        cell: Cell name (the heartbeat key).
+        clock: Monotonic clock [s] handed to the node as ``now``.
+        wall: Wall clock [s since the epoch] for heartbeat stamps.
+        heartbeat_s: Period of heartbeats [s] on ``clock``; None sends none.
+    """
 
-    def publish(self, key: str, msg: Message) -> None:
-        pub = self._publishers.get(key)
-        if pub is None:
-            pub = self._session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
-            self._publishers[key] = pub
-        pub.put(encode(msg))
-        self.published += 1
-
-    def publish_all(self, outputs: Outputs) -> None:
-        for key, msg in outputs:
-            self.publish(key, msg)
-
-
-class _Dispatcher:
-    """Feeds a node under one lock, from Zenoh's network thread (inline) or the main thread."""
-
-    def __init__(self, node: Node, bus: Bus, clock: Callable[[], float]) -> None:
-        self.node, self.bus, self.clock = node, bus, clock
+    def __init__(self, node: Node, publish: Callable[[str, bytes], None], cell: str,
+                 clock: Callable[[], float] = time.monotonic, wall: Callable[[], float] = time.time,
+                 heartbeat_s: float | None = HEARTBEAT_S) -> None:
+        self.node, self.cell, self.clock, self.wall = node, cell, clock, wall
+        self._publish = publish
+        self._heartbeat_s = heartbeat_s
         self.lock = threading.Lock()
         self.wake = threading.Event()  # set when the node is done or failed
         self.bad = BadMessageCounter()
         self.received = 0
+        self.published = 0
         self.error: BaseException | None = None
+        self._beats = 0
+        self._next_beat = clock()
+        self._next_timer = clock()
 
-    def _run(self, fn: Callable[[], Outputs]) -> None:
+    @property
+    def finished(self) -> bool:
+        """The node is done, or failed."""
+        return self.error is not None or self.node.done
+
+    def counters(self) -> TransportCounters:
+        return TransportCounters(self.received, self.published, self.bad.count)
+
+    def _send(self, outputs: Outputs) -> None:
+        for key, msg in outputs:
+            self._publish(key, encode(msg))
+            self.published += 1
+
+    def _run(self, fn: Callable[[float], Outputs]) -> None:
         with self.lock:
-            if self.error is not None or self.node.done:
+            if self.finished:
                 return
             try:
-                self.bus.publish_all(fn())
+                self._send(fn(self.clock()))
             except Exception as exc:  # a bug in the node: stop the process, don't hang it
                 log.exception("node failed")
                 self.error = exc
-            if self.error is not None or self.node.done:
+            if self.finished:
                 self.wake.set()
 
+    def start(self) -> None:
+        self._run(self.node.start)
+
     def sample(self, key: str, payload: bytes) -> None:
+        """A sample arrived on one of the node's patterns."""
         self.received += 1
         try:
             msg = decode(payload)
         except ProtocolError as err:
             self.bad.record(key, err)
             return
-        self._run(lambda: self.node.on_message(key, msg, self.clock()))
+        self._run(lambda now: self.node.on_message(key, msg, now))
 
     def alive(self, key: str, present: bool) -> None:
+        """A liveliness token of the cell appeared or went away."""
         try:
             parsed = parse_key(key)
         except ValueError:
             return
-        self._run(lambda: self.node.on_alive(parsed.role, parsed.entity, present, self.clock()))
+        self._run(lambda now: self.node.on_alive(parsed.role, parsed.entity, present, now))
 
-    def timer(self) -> None:
-        self._run(lambda: self.node.on_timer(self.clock()))
+    def poll(self) -> float:
+        """Send a due heartbeat and run a due timer; returns the next deadline on ``clock``."""
+        now = self.clock()
+        if self._heartbeat_s is not None and now >= self._next_beat and not self.finished:
+            self._beats += 1
+            ident = self.node.identity
+            beat = Heartbeat(sender=ident.name, seq=self._beats, t_wall=self.wall(), role=ident.role)
+            with self.lock:
+                self._send([(ident.heartbeat_key(self.cell), beat)])
+            self._next_beat = now + self._heartbeat_s
+        with self.lock:
+            wake = self.node.next_wakeup()
+        due = now >= wake if wake is not None else now >= self._next_timer
+        if due:
+            self._run(self.node.on_timer)
+            self._next_timer = self.clock() + IDLE_WAKEUP_S
+            with self.lock:
+                wake = self.node.next_wakeup()
+        deadline = min(self._next_timer, wake) if wake is not None else self._next_timer
+        if self._heartbeat_s is not None:
+            deadline = min(deadline, self._next_beat)
+        return deadline
 
 
-def run_node(
-    session: zenoh.Session,
-    node: Node,
-    patterns: Sequence[str],
-    stop: threading.Event,
-    alive_key: str,
-    alive_pattern: str | None = None,
-    clock: Callable[[], float] = time.monotonic,
-    heartbeat: tuple[str, str, str] | None = None,
-) -> dict[str, Any]:
-    """Serve ``node`` until it is done or ``stop`` is set; returns transport counters.
+class _ZenohPublisher:
+    """Publishing side on a session: one cached publisher per key, congestion control BLOCK."""
 
-    Samples are decoded and handed to the node right on Zenoh's network thread (one lock keeps
-    the node single-threaded; a client session has one link, so samples keep their send order),
-    which saves a thread hand-off per message; the main thread only runs timers and heartbeats
-    and waits for the end. ``heartbeat`` = (key, role, sender): a ``Heartbeat`` every
-    ``HEARTBEAT_S`` seconds.
+    def __init__(self, session: zenoh.Session) -> None:
+        self._session = session
+        self._publishers: dict[str, zenoh.Publisher] = {}
+
+    def __call__(self, key: str, payload: bytes) -> None:
+        pub = self._publishers.get(key)
+        if pub is None:
+            pub = self._session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+            self._publishers[key] = pub
+        pub.put(payload)
+
+
+def run_node(session: zenoh.Session, node: Node, cell: str, stop: threading.Event,
+             clock: Callable[[], float] = time.monotonic,
+             heartbeat_s: float | None = HEARTBEAT_S) -> TransportCounters:
+    """Serve ``node`` on a Zenoh session until it is done or ``stop`` is set.
+
+    Samples are decoded and handed to the node right on Zenoh's network thread (the host's lock
+    keeps the node single-threaded; a client session has one link, so samples keep their send
+    order), which saves a thread hand-off per message; the main thread only runs timers and
+    heartbeats and waits for the end. Raises RuntimeError when the node failed.
     """
-    bus = Bus(session)
-    d = _Dispatcher(node, bus, clock)
+    host = NodeHost(node, _ZenohPublisher(session), cell, clock=clock, heartbeat_s=heartbeat_s)
 
     def on_sample(sample: zenoh.Sample) -> None:
-        d.sample(str(sample.key_expr), sample.payload.to_bytes())
+        host.sample(str(sample.key_expr), sample.payload.to_bytes())
 
     def on_alive(sample: zenoh.Sample) -> None:
-        d.alive(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+        host.alive(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
 
     # indirect=False: the callback runs on the network thread, not on a Python thread of its own
     subscribers = [session.declare_subscriber(p, zenoh.handlers.Callback(on_sample, indirect=False))
-                   for p in patterns]
+                   for p in node.patterns()]
     liveliness_sub = None
-    if alive_pattern is not None:
+    if node.watch_liveliness:
         liveliness_sub = session.liveliness().declare_subscriber(
-            alive_pattern, zenoh.handlers.Callback(on_alive, indirect=False), history=True)
-    token = session.liveliness().declare_token(alive_key)
-    next_beat = clock()
-    beats = 0
+            keys.alive_pattern(cell), zenoh.handlers.Callback(on_alive, indirect=False), history=True)
+    token = session.liveliness().declare_token(node.identity.alive_key(cell))
     try:
-        d._run(lambda: node.start(clock()))
-        while not stop.is_set() and not node.done and d.error is None:
-            now = clock()
-            if heartbeat is not None and now >= next_beat:
-                key, role, sender = heartbeat
-                beats += 1
-                with d.lock:
-                    bus.publish(key, Heartbeat(sender=sender, seq=beats, t_wall=time.time(), role=role))
-                next_beat = now + HEARTBEAT_S
-            with d.lock:
-                wake = node.next_wakeup()
-            if wake is not None and clock() >= wake:
-                d.timer()
-                continue
-            timeout = IDLE_WAKEUP_S if wake is None else min(IDLE_WAKEUP_S, max(0.0, wake - clock()))
-            if heartbeat is not None:
-                timeout = min(timeout, max(0.0, next_beat - clock()))
-            d.wake.wait(timeout)
-            if wake is None or clock() >= wake:
-                d.timer()
+        host.start()
+        while not stop.is_set() and not host.finished:
+            deadline = host.poll()
+            host.wake.wait(min(IDLE_WAKEUP_S, max(0.0, deadline - clock())))
     finally:
         token.undeclare()
         for sub in subscribers:
             sub.undeclare()
         if liveliness_sub is not None:
             liveliness_sub.undeclare()
-    if d.error is not None:
-        raise RuntimeError(f"node failed: {d.error!r}") from d.error
-    return {"received": d.received, "published": bus.published, "bad_messages": d.bad.count}
+    if host.error is not None:
+        raise RuntimeError(f"node failed: {host.error!r}") from host.error
+    return host.counters()

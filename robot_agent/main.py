@@ -11,12 +11,13 @@ import logging
 import math
 import threading
 from pathlib import Path
+from typing import Any
 
-from cell.scenario import ScenarioError, load_scenario, scenario_bounds
+from cell.scenario import Scenario, load_scenario, scenario_bounds
 from protocol import keys
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
 from protocol.link import derive_seed
-from protocol.runtime import run_node
+from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
     add_transport_args,
     install_stop_signals,
@@ -37,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--seed", type=int, default=None, help="link seed (default: the scenario's seed)")
-    p.add_argument("--workcell-id", default="workcell", help="sender id whose subgoals are accepted")
+    p.add_argument("--workcell-id", default=keys.WORKCELL.name, help="sender id whose subgoals are accepted")
     p.add_argument("--out", type=Path, help="write agent-<id>.json (link and subgoal counters) here on exit")
     p.add_argument("-v", "--verbose", action="store_true")
     add_link_args(p)
@@ -45,45 +46,55 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class UsageError(ValueError):
+    """Options that name something the scenario does not have."""
+
+
+def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> AgentNode:
+    """The agent node ``args`` describe (``scenario`` instead of loading ``args.scenario``).
+
+    Raises:
+        ScenarioError: The scenario does not load.
+        ValueError: An option names a robot the scenario lacks, or the planner cannot load.
+    """
+    scenario = scenario or load_scenario(args.scenario)
+    robots = {r.id: r for r in scenario.robots}
+    robot_id = args.robot or scenario.robots[0].id
+    if robot_id not in robots:
+        raise UsageError(f"--robot {robot_id!r}: not in scenario {scenario.name} (robots: {', '.join(robots)})")
+    planner = make_planner(args.planner, sonar_count=scenario.sonar.count)
+    seed = scenario.seed if args.seed is None else args.seed
+    config = AgentConfig(cell=args.cell, robot=RobotLimits.from_spec(robots[robot_id]), mode=args.mode,
+                         downlink=link_from_args(args, derive_seed(seed, "link")),
+                         workcell_id=args.workcell_id, bounds=scenario_bounds(scenario))
+    return AgentNode(config, planner)
+
+
+def report(node: AgentNode, transport: TransportCounters) -> dict[str, Any]:
+    """What agent-<id>.json holds: link and subgoal counters."""
+    return {**node.stats(), **transport.as_dict()}
+
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        scenario = load_scenario(args.scenario)
-    except ScenarioError as exc:
-        print(f"robot_agent: {exc}")
-        return EXIT_USAGE
-    robots = {r.id: r for r in scenario.robots}
-    robot_id = args.robot or scenario.robots[0].id
-    if robot_id not in robots:
-        print(f"robot_agent: --robot {robot_id!r}: not in scenario {scenario.name} (robots: {', '.join(robots)})")
-        return EXIT_USAGE
-    spec = robots[robot_id]
-    setup_logging(f"robot_agent.{robot_id}", args.verbose)
-    try:
-        planner = make_planner(args.planner, sonar_count=scenario.sonar.count)
+        node = build_node(args)
         conf = make_config(args)
-    except ValueError as exc:
+    except ValueError as exc:  # ScenarioError is one
         print(f"robot_agent: {exc}")
         return EXIT_USAGE
-    seed = scenario.seed if args.seed is None else args.seed
-    limits = RobotLimits.from_spec(spec)
-    config = AgentConfig(cell=args.cell, robot=limits, mode=args.mode,
-                         downlink=link_from_args(args, derive_seed(seed, "link")),
-                         workcell_id=args.workcell_id, bounds=scenario_bounds(scenario))
-    node = AgentNode(config, planner)
+    robot_id = node.config.robot.id
+    setup_logging(f"robot_agent.{robot_id}", args.verbose)
     stop = threading.Event()
     install_stop_signals(stop)
     try:
         with open_session(conf, "robot_agent") as session:
-            log.info("robot %s up (planner %s, %s)", robot_id, planner.name, args.mode)
-            transport = run_node(session, node, node.patterns(), stop,
-                                 keys.alive_key(args.cell, "agent", robot_id),
-                                 heartbeat=(keys.heartbeat_key(args.cell, "agent", robot_id), "agent", node.sender))
+            log.info("robot %s up (planner %s, %s)", robot_id, node.planner.name, args.mode)
+            transport = run_node(session, node, args.cell, stop)
     except ValueError as exc:
         log.error("%s", exc)
         return EXIT_FAILED
-    stats = {**node.stats(), **transport}
+    stats = report(node, transport)
     log.info("done after %d ticks; subgoals applied on %d ticks, stale %d, invalid %d",
              stats["ticks"], stats["subgoals_applied_ticks"], stats["subgoals_stale"], stats["subgoals_invalid"])
     if args.out is not None:

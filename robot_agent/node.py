@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -71,7 +72,7 @@ class AgentConfig:
     robot: RobotLimits
     mode: str = "lockstep"  # 'lockstep' | 'realtime'
     downlink: LinkImpairment = field(default_factory=LinkImpairment)
-    workcell_id: str = "workcell"  # the only sender whose subgoals are accepted
+    workcell_id: str = keys.WORKCELL.name  # the only sender whose subgoals are accepted
     bounds: tuple[float, float, float, float] = (-math.inf, -math.inf, math.inf, math.inf)  # xmin, ymin, xmax, ymax
 
 
@@ -90,11 +91,15 @@ class AgentCounters:
 class AgentNode:
     """Node logic of robot_agent; see the module docstring."""
 
-    def __init__(self, config: AgentConfig, planner: PlannerLike) -> None:
+    watch_liveliness = False
+
+    def __init__(self, config: AgentConfig, planner: PlannerLike, wall: Callable[[], float] = time.time) -> None:
         self.config = config
         self.planner = planner
+        self._wall = wall  # stamps t_wall of what it sends
         rid = config.robot.id
-        self.sender = f"agent.{rid}"
+        self.identity = keys.agent_identity(rid)
+        self.sender = self.identity.name
         self.k_state = keys.robot_key(config.cell, rid, "state")
         self.k_sonar = keys.robot_key(config.cell, rid, "sonar")
         self.k_cmd = keys.robot_key(config.cell, rid, "cmd")
@@ -115,7 +120,7 @@ class AgentNode:
         self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
         self._held_counted = False
-        self._last_state_wall = time.monotonic()
+        self._last_state_wall = 0.0  # [s] clock time of the last state (set by start)
         self._stopped_by_watchdog = False
 
     # -- node interface ---------------------------------------------------------------------
@@ -244,7 +249,7 @@ class AgentNode:
         sg_point = (subgoal.x, subgoal.y) if subgoal is not None else None
         mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
         report = RobotReport(
-            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(),
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
             robot_id=robot.id, tick=tick.tick, x=state.x, y=state.y, theta=state.theta,
             v=state.v, omega=state.omega, goal=robot.goal, mode=mode,
             max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
@@ -257,7 +262,7 @@ class AgentNode:
                  pattern: int | None) -> VelocityCommand:
         t = self._tick.t_sim if self._tick is not None else 0.0
         return VelocityCommand(
-            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(), robot_id=self.config.robot.id,
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=self.config.robot.id,
             tick=tick, v=v, omega=omega, subgoal=subgoal, planner=self.planner.name, pattern=pattern,
         )
 

@@ -22,7 +22,7 @@ FORBIDDEN = {  # package -> top-level packages it must not import
     "robot_agent": {"world_sim", "workcell_server", "deploy"},
     "workcell_server": {"world_sim", "robot_agent", "deploy"},
 }
-ZENOH_ALLOWED = {"protocol/runtime.py", "protocol/session.py"}
+ZENOH_ALLOWED = {"protocol/runtime.py", "protocol/session.py", "protocol/local.py"}  # local: key algebra only
 
 
 def imports_of(path: Path) -> set[str]:

@@ -10,12 +10,12 @@ import json
 import logging
 import threading
 from pathlib import Path
+from typing import Any
 
 from pydantic import ValidationError
 
-from protocol import keys
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
-from protocol.runtime import run_node
+from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
     add_transport_args,
     install_stop_signals,
@@ -50,44 +50,58 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def build_node(args: argparse.Namespace) -> WorkcellNode:
+    """The workcell node ``args`` describe.
+
+    Raises:
+        WorkcellConfigError: The planner file or a flag that overrides it is invalid.
+        ValueError: A VO flag is out of range.
+    """
+    config = load_workcell_config(args.config)
+    updates = {}
+    if args.horizon is not None:
+        updates["horizon"] = args.horizon
+    if args.c_threshold is not None:
+        updates["c_threshold_s"] = args.c_threshold
+    if updates:
+        config = type(config).model_validate({**config.model_dump(), **updates})
+    vo_updates = {k: v for k, v in (("time_horizon_s", args.vo_horizon), ("margin_m", args.vo_margin))
+                  if v is not None}
+    try:
+        vo_config = VOConfig.model_validate(vo_updates)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[str(err["loc"][0])]
+        raise ValueError(f"{flag}: {err['msg']}") from None
+    node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
+    return WorkcellNode(node_conf, None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config))
+
+
+def report(node: WorkcellNode, transport: TransportCounters, strategy: str) -> dict[str, Any]:
+    """What workcell.json holds: indices, interventions, episodes, the uplink."""
+    return {**node.stats(), **transport.as_dict(), "strategy": strategy}
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     setup_logging("workcell_server", args.verbose)
     try:
-        config = load_workcell_config(args.config)
-        updates = {}
-        if args.horizon is not None:
-            updates["horizon"] = args.horizon
-        if args.c_threshold is not None:
-            updates["c_threshold_s"] = args.c_threshold
-        if updates:
-            config = type(config).model_validate({**config.model_dump(), **updates})
-        vo_updates = {k: v for k, v in (("time_horizon_s", args.vo_horizon), ("margin_m", args.vo_margin))
-                      if v is not None}
-        try:
-            vo_config = VOConfig.model_validate(vo_updates)
-        except ValidationError as exc:
-            err = exc.errors()[0]
-            flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[str(err["loc"][0])]
-            raise ValueError(f"{flag}: {err['msg']}") from None
+        node = build_node(args)
         conf = make_config(args)
     except (WorkcellConfigError, ValueError) as exc:
         print(f"workcell_server: {str(exc).splitlines()[0]}")
         return EXIT_USAGE
-    node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
-    node = WorkcellNode(node_conf, None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config))
     stop = threading.Event()
     install_stop_signals(stop)
     try:
         with open_session(conf, "workcell_server") as session:
             log.info("workcell up (%s, coordination %s, strategy %s)", args.mode,
                      "off" if args.monitor_only else "on", args.strategy)
-            transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "workcell", "workcell"),
-                                 heartbeat=(keys.heartbeat_key(args.cell, "workcell", "workcell"), "workcell", node.sender))
+            transport = run_node(session, node, args.cell, stop)
     except ValueError as exc:
         log.error("%s", exc)
         return EXIT_FAILED
-    stats = {**node.stats(), **transport, "strategy": args.strategy}
+    stats = report(node, transport, args.strategy)
     log.info("done after %d ticks; subgoals sent %s", stats["ticks"], stats["subgoals_sent"])
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,7 +35,6 @@ AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
 @dataclass(frozen=True)
 class WorkcellNodeConfig:
     cell: str
-    node_id: str = "workcell"
     mode: str = "lockstep"
     uplink: LinkImpairment = field(default_factory=LinkImpairment)
 
@@ -49,10 +49,14 @@ class MinIndex:
 class WorkcellNode:
     """Node logic of workcell_server; see the module docstring."""
 
-    def __init__(self, config: WorkcellNodeConfig, planner: Any | None) -> None:
+    identity = keys.WORKCELL
+    sender = keys.WORKCELL.name
+    watch_liveliness = False
+
+    def __init__(self, config: WorkcellNodeConfig, planner: Any | None, wall: Callable[[], float] = time.time) -> None:
         self.config = config
         self.planner = planner
-        self.sender = config.node_id
+        self._wall = wall  # stamps t_wall of what it sends
         self.k_tick = keys.sim_key(config.cell, "tick")
         self.k_done = keys.sim_key(config.cell, "tick_done")
         self.done = False
@@ -154,7 +158,7 @@ class WorkcellNode:
             if isinstance(m, Subgoal):
                 counts[m.robot_id] = counts.get(m.robot_id, 0) + 1
         out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t,
-                                          t_wall=time.time(), tick=tick.tick, subgoals=counts)))
+                                          t_wall=self._wall(), tick=tick.tick, subgoals=counts)))
         return out
 
     def effect_time(self, t: float, dt: float) -> float:
@@ -196,7 +200,7 @@ class WorkcellNode:
             if d.target_id:
                 self.caused_by[d.target_id] = self.caused_by.get(d.target_id, 0) + 1
             sg = Subgoal(
-                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=time.time(), robot_id=d.robot_id,
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=d.robot_id,
                 tick=tick.tick, x=d.subgoal[0], y=d.subgoal[1], advised_speed=max(0.0, d.advised_speed_mps or 0.0),
                 valid_until=d.valid_until_s, target_id=d.target_id,
                 c_min=d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf,

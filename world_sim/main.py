@@ -11,9 +11,9 @@ import logging
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
-from cell.scenario import ScenarioError, load_scenario
-from protocol import keys
+from cell.scenario import Scenario, ScenarioError, load_scenario
 from protocol.cli import (
     EXIT_COLLISION,
     EXIT_FAILED,
@@ -22,7 +22,7 @@ from protocol.cli import (
     EXIT_USAGE,
     positive,
 )
-from protocol.runtime import run_node
+from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
     add_transport_args,
     install_stop_signals,
@@ -51,40 +51,58 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> WorldNode:
+    """The world node ``args`` describe (``scenario`` instead of loading ``args.scenario``).
+
+    Raises:
+        ScenarioError: The scenario does not load.
+    """
+    scenario = scenario or load_scenario(args.scenario)
+    seed = scenario.seed if args.seed is None else args.seed
+    config = WorldNodeConfig(cell=args.cell, mode=args.mode, speed=args.speed, workcell=not args.no_workcell,
+                             stall_timeout_s=args.stall_timeout)
+    return WorldNode(config, World(scenario, seed=seed))
+
+
+def report(node: WorldNode, transport: TransportCounters, now: float, stopped: bool = False) -> dict[str, Any]:
+    """What world.json holds: the node's counters, the transport's and the world's summary."""
+    world = node.world
+    return {**node.stats(now), **transport.as_dict(), "seed": world.seed, "scenario": world.scenario.name,
+            "scenario_source": world.scenario.source, "world": world.summary(), "stopped": stopped}
+
+
+def write_outputs(node: WorldNode, stats: dict[str, Any], out: Path) -> None:
+    """trajectory.csv and world.json into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_trajectory_csv(node.world.trajectory_rows(), out / "trajectory.csv")
+    (out / "world.json").write_text(json.dumps(stats, indent=2, default=str))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        scenario = load_scenario(args.scenario)
+        node = build_node(args)
         conf = make_config(args)
     except (ScenarioError, ValueError) as exc:
         print(f"world_sim: {exc}")
         return EXIT_USAGE
     setup_logging("world_sim", args.verbose)
-    seed = scenario.seed if args.seed is None else args.seed
-    world = World(scenario, seed=seed)
-    node = WorldNode(WorldNodeConfig(cell=args.cell, mode=args.mode, speed=args.speed,
-                                     workcell=not args.no_workcell, stall_timeout_s=args.stall_timeout), world)
+    world = node.world
     stop = threading.Event()
     install_stop_signals(stop)
     try:
         with open_session(conf, "world_sim") as session:
-            log.info("world %s up (seed %d, %s), waiting for %d processes", scenario.name, seed, args.mode,
-                     len(node.expected))
-            transport = run_node(session, node, node.patterns(), stop, keys.alive_key(args.cell, "world", "world"),
-                                 heartbeat=(keys.heartbeat_key(args.cell, "world", "world"), "world", "world"),
-                                 alive_pattern=keys.alive_pattern(args.cell))
+            log.info("world %s up (seed %d, %s), waiting for %d processes", world.scenario.name, world.seed,
+                     args.mode, len(node.expected))
+            transport = run_node(session, node, args.cell, stop)
     except ValueError as exc:
         log.error("%s", exc)
         return EXIT_FAILED
-    summary = world.summary()
-    stats = {**node.stats(time.monotonic()), **transport, "seed": seed, "scenario": scenario.name,
-             "scenario_source": scenario.source, "world": summary, "stopped": stop.is_set()}
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        write_trajectory_csv(world.trajectory_rows(), args.out / "trajectory.csv")
-        (args.out / "world.json").write_text(json.dumps(stats, indent=2, default=str))
+        write_outputs(node, report(node, transport, time.monotonic(), stop.is_set()), args.out)
     if node.failure is not None or not node.done:
         log.error("run did not finish: %s", node.failure or "stopped")
         return EXIT_FAILED
-    log.info("outcome %s at t=%.1f s after %d ticks", summary["outcome"], world.t, world.tick)
-    return OUTCOME_EXIT[summary["outcome"]]
+    outcome = world.summary()["outcome"]
+    log.info("outcome %s at t=%.1f s after %d ticks", outcome, world.t, world.tick)
+    return OUTCOME_EXIT[outcome]

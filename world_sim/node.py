@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,10 +49,13 @@ class WorldNodeConfig:
 class WorldNode:
     """Node logic of world_sim; see the module docstring."""
 
-    sender = "world"
+    identity = keys.WORLD
+    sender = keys.WORLD.name
+    watch_liveliness = True  # the world starts when every expected process is up
 
-    def __init__(self, config: WorldNodeConfig, world: World) -> None:
+    def __init__(self, config: WorldNodeConfig, world: World, wall: Callable[[], float] = time.time) -> None:
         self.config = config
+        self._wall = wall  # stamps t_wall of what it sends
         self.world = world
         self.scenario = world.scenario
         self.robot_ids = tuple(r.id for r in self.scenario.robots)
@@ -63,10 +67,10 @@ class WorldNode:
         self._k_track = {o: keys.obstacle_key(c, o) for o in self.obstacle_ids}
         self._k_tick = keys.sim_key(c, "tick")
         self._k_done = keys.sim_key(c, "tick_done")
-        self.expected = {("agent", r) for r in self.robot_ids}
+        self.expected = {keys.agent_identity(r) for r in self.robot_ids}
         if config.workcell:
-            self.expected.add(("workcell", "workcell"))
-        self._present: set[tuple[str, str]] = set()
+            self.expected.add(keys.WORKCELL)
+        self._present: set[keys.Identity] = set()
         self.started = False
         self.done = False
         self.failure: str | None = None
@@ -78,7 +82,7 @@ class WorldNode:
         self.t_wall_start: float | None = None
         self.t_wall_first_tick: float | None = None
         self._next_step_wall: float | None = None
-        self._last_progress = time.monotonic()
+        self._last_progress = 0.0  # [s] clock time of the last step (set by start)
 
     def patterns(self) -> list[str]:
         return [keys.robot_pattern(self.config.cell, "*", "cmd"), self._k_done]
@@ -90,7 +94,7 @@ class WorldNode:
         return self._maybe_begin(now)
 
     def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
-        who = (role, node_id)
+        who = keys.Identity(role, node_id)
         if who not in self.expected:
             return []
         if present:
@@ -162,7 +166,7 @@ class WorldNode:
 
     def _frame(self, final: bool) -> list[tuple[str, Message]]:
         w = self.world
-        t, k, wall = w.t, w.tick, time.time()
+        t, k, wall = w.t, w.tick, self._wall()
         out: list[tuple[str, Message]] = []
         states = w.robot_states()
         for rid in self.robot_ids:

@@ -16,6 +16,7 @@ import cell.scenario
 from cell.scenario import load_scenario as _load_by_path
 from cell.scenario import scenario_from_dict
 from deploy.inprocess import run_inprocess
+from deploy.summary import RunSummary
 from tests.workcell_server.moving_scenes import moving_scenes
 
 # By path: under pytest, importlib.resources.files("world_sim") resolves to tests/world_sim.
@@ -34,23 +35,23 @@ def load_scenario(name: str):
     return _load_by_path(_SCENARIOS / f"{name}.yaml")
 
 
-def _check_safe_arrival(summary: dict, label: str) -> None:
-    assert not summary["collisions"], f"{label}: collided {summary['collisions'][:1]}"
-    assert summary["outcome"] == "reached", f"{label}: {summary['outcome']}"
+def _check_safe_arrival(summary: RunSummary, label: str) -> None:
+    assert not summary.collisions, f"{label}: collided {summary.collisions[:1]}"
+    assert summary.outcome == "reached", f"{label}: {summary.outcome}"
 
 
 def test_table1_shared_control_reaches_goal_at_speed() -> None:
     s = run_inprocess(load_scenario("table1"), planner="fuzzy", workcell=True, seed=0).summary
     _check_safe_arrival(s, "table1")
-    assert s["interventions"] >= 1
-    assert s["time_ratio"] <= TABLE1_RATIO_MAX, s["time_to_goal_s"]
+    assert s.interventions >= 1
+    assert s.time_ratio <= TABLE1_RATIO_MAX, s.time_to_goal_s
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_table1_shared_control_over_impaired_link(seed: int) -> None:
     s = run_inprocess(load_scenario("table1"), workcell=True, seed=seed, **IMPAIRED).summary
     _check_safe_arrival(s, f"table1 seed {seed} impaired")
-    assert s["interventions"] >= 1
+    assert s.interventions >= 1
 
 
 @pytest.mark.parametrize("impaired", [False, True], ids=["clean", "impaired"])
@@ -73,8 +74,8 @@ def test_generated_moving_scenes(key: str, impaired: bool) -> None:
 
 def test_table1_fuzzy_alone_runs_to_an_end() -> None:
     s = run_inprocess(load_scenario("table1"), planner="fuzzy", workcell=False, seed=0).summary
-    assert s["outcome"] in ("reached", "collision")
-    assert s["interventions"] == 0
+    assert s.outcome in ("reached", "collision")
+    assert s.interventions == 0
 
 
 def test_shared_control_is_deterministic() -> None:

@@ -98,9 +98,9 @@ def test_head_on_gets_a_free_velocity_as_subgoal() -> None:
 def test_vo_avoids_head_on_in_closed_loop() -> None:
     scenario = load_scenario("head_on")
     vo = run_inprocess(scenario, planner="fuzzy", workcell_strategy="vo").summary
-    assert vo["outcome"] == "reached" and not vo["collisions"]
-    assert vo["interventions"] > 0  # the workcell had to act
-    assert vo["workcell"]["subgoals_sent"]["amr1"] > 0
+    assert vo.outcome == "reached" and not vo.collisions
+    assert vo.interventions > 0  # the workcell had to act
+    assert vo.subgoals_sent["amr1"] > 0
 
 
 def test_cli_rejects_bad_vo_flags(capsys) -> None:
