@@ -21,7 +21,7 @@ TERM_GRACE_S = 5.0  # [s] from SIGTERM to SIGKILL
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent() -> None:  # runs in the child between fork and exec (Linux only)
+def die_with_parent() -> None:  # runs in the child between fork and exec (Linux only)
     with contextlib.suppress(OSError):
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
@@ -65,7 +65,7 @@ class ProcessGroup:
             popen = subprocess.Popen(
                 [sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
                 stderr=subprocess.STDOUT, env=env, start_new_session=True,
-                preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+                preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
             )
         child = Child(name, popen, log_path)
         self.children.append(child)

@@ -35,7 +35,7 @@ from typing import Any
 from tqdm import tqdm
 
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
-from deploy.procs import _die_with_parent
+from deploy.procs import die_with_parent
 from deploy.suites import is_suite, write_suite
 from protocol.cli import EXIT_USAGE
 from robot_agent.planners import PLANNERS
@@ -175,7 +175,7 @@ class _Runner:
         with open(out / "deploy.log", "wb") as log_file:
             p = subprocess.Popen(job.argv(out, self.record, self.maps), stdin=subprocess.DEVNULL, stdout=log_file,
                                  stderr=subprocess.STDOUT, start_new_session=True,
-                                 preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None)
+                                 preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
             with self._lock:
                 self._running[p.pid] = p
             try:
