@@ -14,7 +14,6 @@ plainly where one does better or worse.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import sys
@@ -24,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from deploy.results import Run, read_results, to_runs
 from protocol.cli import EXIT_USAGE
 
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -37,54 +37,6 @@ COMPARISONS = (  # (a, b): "a vs b", reported when both are in the results
 )
 NO_LINK = "no link"
 DODGE = 0.012  # x offset between variants in the latency plots, as a fraction of the latency span
-
-
-# --------------------------------------------------------------------------- rows
-
-
-@dataclass(frozen=True)
-class Run:
-    """The fields of one results.csv row the report uses."""
-
-    variant: str
-    scenario: str
-    seed: int
-    latency_ms: float | None  # None: the variant uses no link
-    loss: float | None
-    outcome: str
-    time_ratio: float | None
-    min_clearance_m: float | None
-
-    @property
-    def link(self) -> tuple[float, float] | None:
-        return None if self.latency_ms is None else (self.latency_ms, self.loss or 0.0)
-
-
-def _num(v: Any) -> float | None:
-    if v is None or v == "":
-        return None
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
-
-
-def to_runs(rows: Iterable[dict[str, Any]]) -> list[Run]:
-    """Rows of results.csv (strings) or of collect_rows (Python values) -> Run records."""
-    out = []
-    for r in rows:
-        link_used = str(r.get("link_used", "")).lower() in ("true", "1")
-        out.append(Run(variant=str(r["variant"]), scenario=str(r.get("scenario", "")), seed=int(float(r.get("seed") or 0)),
-                       latency_ms=_num(r.get("latency_ms")) if link_used else None,
-                       loss=_num(r.get("loss")) if link_used else None, outcome=str(r.get("outcome") or "failed"),
-                       time_ratio=_num(r.get("time_ratio")), min_clearance_m=_num(r.get("min_clearance_m"))))
-    return out
-
-
-def read_results(path: str | Path) -> list[Run]:
-    with open(path, newline="") as f:
-        return to_runs(csv.DictReader(f))
 
 
 # --------------------------------------------------------------------------- statistics

@@ -17,7 +17,6 @@ flattened with dots) and the plots are drawn (deploy.report).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import logging
 import os
@@ -36,6 +35,7 @@ from tqdm import tqdm
 
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
 from deploy.procs import die_with_parent
+from deploy.results import collect_rows, write_results
 from deploy.suites import is_suite, write_suite
 from protocol.cli import EXIT_USAGE
 from robot_agent.planners import PLANNERS
@@ -45,9 +45,6 @@ RUN_TIMEOUT_BASE_S = 60.0  # [s] wall allowance of one run on top of ...
 RUN_TIMEOUT_PER_SIM_S = 2.0  # ... this many wall seconds per second of scenario duration
 STOP_GRACE_S = 15.0  # [s] from SIGTERM to SIGKILL of a run that is over time or interrupted
 MAX_JOBS = 8
-PARAM_COLUMNS = ("run_id", "variant", "scenario", "seed", "latency_ms", "loss", "link_used",
-                 "agent_planner", "workcell_strategy")
-DERIVED_COLUMNS = ("reached", "collided", "n_collisions")
 STRATEGY_OF = {"workcell": "paper", "vo": "vo"}  # variant suffix -> workcell --strategy
 
 
@@ -216,52 +213,6 @@ def _terminate(p: subprocess.Popen) -> None:
     except subprocess.TimeoutExpired:
         p.kill()
         p.wait()
-
-
-def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
-    """Nested dicts -> dotted keys; lists -> JSON text; scalars as they are."""
-    if isinstance(obj, dict):
-        out: dict[str, Any] = {}
-        for k, v in obj.items():
-            out.update(flatten(v, f"{prefix}.{k}" if prefix else str(k)))
-        return out
-    if isinstance(obj, list | tuple):
-        return {prefix: json.dumps(obj)}
-    return {prefix: obj}
-
-
-def collect_rows(out: Path) -> list[dict[str, Any]]:
-    """One flat row per run folder in ``out/runs`` that has params.json and summary.json."""
-    rows = []
-    for run_dir in sorted((out / "runs").glob("*")):
-        try:
-            params = json.loads((run_dir / "params.json").read_text())
-            summary = json.loads((run_dir / "summary.json").read_text())
-        except (OSError, json.JSONDecodeError):
-            continue
-        if summary.get("failure") == "interrupted":
-            continue
-        row = dict(params)
-        for k, v in flatten(summary).items():
-            row.setdefault(k, v)  # the sweep's parameters win over the summary's echo of them
-        row["reached"] = summary.get("outcome") == "reached"
-        row["collided"] = summary.get("outcome") == "collision"
-        row["n_collisions"] = len(summary.get("collisions") or [])
-        rows.append(row)
-    return rows
-
-
-def write_results(rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """results.csv: parameter columns, derived columns, then every other field in first-seen order."""
-    columns = list(PARAM_COLUMNS) + list(DERIVED_COLUMNS)
-    for row in rows:
-        columns += [k for k in row if k not in columns]
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=columns, restval="")
-        w.writeheader()
-        for row in rows:
-            w.writerow({k: "" if v is None else v for k, v in row.items()})
-    return path
 
 
 @dataclass

@@ -6,7 +6,7 @@ import pytest
 
 from deploy.cli import main as deploy_main
 from deploy.report import PLOTS, mcnemar_p, paired, read_results, wilson, write_plots, write_report
-from deploy.sweep import write_results
+from deploy.results import write_results
 
 
 def row(variant: str, scenario: str, outcome: str, latency: float | None = None, loss: float | None = None,

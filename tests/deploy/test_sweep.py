@@ -10,7 +10,8 @@ import pytest
 import yaml
 
 from deploy.cli import main as deploy_main
-from deploy.sweep import Job, _Runner, collect_rows, parse_floats, parse_variant, plan_jobs, sweep
+from deploy.results import collect_rows
+from deploy.sweep import Job, _Runner, parse_floats, parse_variant, plan_jobs, sweep
 
 pytestmark = pytest.mark.timeout(120)
 
