@@ -14,19 +14,28 @@ plainly where one does better or worse.
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import sys
-from collections import defaultdict
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from deploy.results import Run, read_results, to_runs
+from deploy.stats import (
+    NO_LINK,
+    Cell,
+    Paired,
+    group,
+    link_key,
+    mean_ci_half,
+    paired,
+    quantile,
+    rate_pct,
+    variant_order,
+    wilson,
+)
 from protocol.cli import EXIT_USAGE
 
-Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 ALPHA = 0.05  # significance level of the paired comparisons
 PLOTS = ("rates_vs_latency.png", "time_ratio_vs_latency.png", "clearance.png")
 COMPARISONS = (  # (a, b): "a vs b", reported when both are in the results
@@ -35,77 +44,7 @@ COMPARISONS = (  # (a, b): "a vs b", reported when both are in the results
     ("fuzzy+vo", "fuzzy"),
     ("fuzzy", "direct"),
 )
-NO_LINK = "no link"
 DODGE = 0.012  # x offset between variants in the latency plots, as a fraction of the latency span
-
-
-# --------------------------------------------------------------------------- statistics
-
-
-def wilson(k: int, n: int) -> tuple[float, float]:
-    """95 % Wilson score interval of a proportion k/n (0..1); (0, 1) when n == 0."""
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    den = 1 + Z95**2 / n
-    centre = (p + Z95**2 / (2 * n)) / den
-    half = Z95 * math.sqrt(p * (1 - p) / n + Z95**2 / (4 * n * n)) / den
-    return min(p, max(0.0, centre - half)), max(p, min(1.0, centre + half))
-
-
-def mcnemar_p(b: int, c: int) -> float:
-    """Exact two-sided McNemar p-value for b vs c discordant pairs."""
-    n = b + c
-    if n == 0:
-        return 1.0
-    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2**n
-    return min(1.0, 2 * tail)
-
-
-@dataclass(frozen=True)
-class Cell:
-    """Aggregates of one variant at one link setting."""
-
-    n: int
-    reached: int
-    collided: int
-    timeout: int
-    failed: int
-    time_ratios: tuple[float, ...]  # of the runs that reached the goal
-    clearances: tuple[float, ...]
-
-    @staticmethod
-    def of(runs: Sequence[Run]) -> Cell:
-        count = defaultdict(int)
-        for r in runs:
-            count[r.outcome] += 1
-        return Cell(len(runs), count["reached"], count["collision"], count["timeout"], count["failed"],
-                    tuple(r.time_ratio for r in runs if r.outcome == "reached" and r.time_ratio is not None),
-                    tuple(r.min_clearance_m for r in runs if r.min_clearance_m is not None))
-
-
-def _quantile(xs: Sequence[float], q: float) -> float | None:
-    if not xs:
-        return None
-    s = sorted(xs)
-    pos = q * (len(s) - 1)
-    lo = math.floor(pos)
-    hi = min(lo + 1, len(s) - 1)
-    return s[lo] + (s[hi] - s[lo]) * (pos - lo)
-
-
-def group(runs: Sequence[Run]) -> dict[tuple[str, tuple[float, float] | None], list[Run]]:
-    """Runs by (variant, link setting); a link-less variant has the single setting None."""
-    out: dict[tuple[str, tuple[float, float] | None], list[Run]] = defaultdict(list)
-    for r in runs:
-        out[(r.variant, r.link)].append(r)
-    return dict(out)
-
-
-def variant_order(runs: Sequence[Run]) -> list[str]:
-    known = ["direct", "fuzzy", "fuzzy+workcell", "fuzzy+vo", "direct+workcell", "direct+vo"]
-    names = {r.variant for r in runs}
-    return [v for v in known if v in names] + sorted(names - set(known))
 
 
 # --------------------------------------------------------------------------- plots
@@ -179,7 +118,7 @@ def write_plots(rows: Iterable[dict[str, Any]] | Sequence[Run], out: str | Path)
                 pts = [(lat, Cell.of(groups.get((v, (lat, loss)), [])).time_ratios) for lat in latencies]
                 pts = [(lat, tr) for lat, tr in pts if tr]
                 ax.errorbar([p[0] + dodge[v] for p in pts], [statistics.fmean(p[1]) for p in pts],
-                            yerr=[_ci_half(p[1]) for p in pts], marker="o", capsize=3, color=colors[v], label=v)
+                            yerr=[mean_ci_half(p[1]) for p in pts], marker="o", capsize=3, color=colors[v], label=v)
             elif (v, None) in groups and Cell.of(groups[(v, None)]).time_ratios:
                 ax.axhline(statistics.fmean(Cell.of(groups[(v, None)]).time_ratios), ls="--", color=colors[v],
                            label=f"{v} ({NO_LINK})")
@@ -223,13 +162,6 @@ def _clearance_plot(plt: Any, matplotlib: Any, groups: dict, variants: list[str]
     return _save(fig, out / PLOTS[2], plt)
 
 
-def _rate(rs: Sequence[Run], metric: str) -> tuple[float, float, float]:
-    """Percentage of ``rs`` with outcome ``metric`` and its Wilson error bar (below, above)."""
-    k, n = sum(r.outcome == metric for r in rs), len(rs)
-    a, b = wilson(k, n)
-    return 100 * k / n, max(0.0, 100 * (k / n - a)), max(0.0, 100 * (b - k / n))
-
-
 def _bar_plots(plt: Any, runs: Sequence[Run], groups: dict, variants: list[str], latency: float,
                losses: list[float], colors: dict[str, str], out: Path) -> list[Path]:
     """Rates and time ratio per planner as bars, when the sweep has a single latency."""
@@ -242,7 +174,7 @@ def _bar_plots(plt: Any, runs: Sequence[Run], groups: dict, variants: list[str],
             for i, v in enumerate(variants):
                 rs = cell(v, loss)
                 if rs:
-                    y, lo, hi = _rate(rs, metric)
+                    y, lo, hi = rate_pct(rs, metric)
                     ax.bar(i, y, color=colors[v], yerr=[[lo], [hi]], capsize=4)
                     ax.annotate(f"{y:.1f}", (i, y + hi + 1), ha="center", fontsize=8)
             ax.set_xticks(range(len(variants)), variants, fontsize=8)
@@ -258,7 +190,7 @@ def _bar_plots(plt: Any, runs: Sequence[Run], groups: dict, variants: list[str],
         for i, v in enumerate(variants):
             tr = Cell.of(cell(v, loss)).time_ratios
             if tr:
-                ax.bar(i, statistics.fmean(tr), color=colors[v], yerr=_ci_half(tr), capsize=4)
+                ax.bar(i, statistics.fmean(tr), color=colors[v], yerr=mean_ci_half(tr), capsize=4)
         ax.set_xticks(range(len(variants)), variants, fontsize=8)
         ax.set_ylabel("time to goal / straight-line bound")
         ax.set_title(f"{latency:g} ms, loss {loss:g}", fontsize=9)
@@ -266,10 +198,6 @@ def _bar_plots(plt: Any, runs: Sequence[Run], groups: dict, variants: list[str],
     fig.suptitle("Time ratio of the runs that reached the goal (mean, 95 % CI)")
     fig.tight_layout()
     return paths + [_save(fig, out / PLOTS[1], plt)]
-
-
-def _ci_half(xs: Sequence[float]) -> float:
-    return Z95 * statistics.stdev(xs) / math.sqrt(len(xs)) if len(xs) > 1 else 0.0
 
 
 def _save(fig: Any, path: Path, plt: Any) -> Path:
@@ -299,82 +227,17 @@ def results_table(runs: Sequence[Run]) -> list[str]:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     groups = group(runs)
     for v in variant_order(runs):
-        links = sorted((k[1] for k in groups if k[0] == v), key=lambda x: (-1.0, -1.0) if x is None else x)
+        links = sorted((k[1] for k in groups if k[0] == v), key=link_key)
         for link in links:
             c = Cell.of(groups[(v, link)])
             lat, loss = (NO_LINK, "-") if link is None else (f"{link[0]:g}", f"{link[1]:g}")
             tr = f"{_f(statistics.fmean(c.time_ratios) if c.time_ratios else None, '.3f')} / " \
                  f"{_f(statistics.median(c.time_ratios) if c.time_ratios else None, '.3f')}"
             cl = f"{_f(statistics.median(c.clearances) if c.clearances else None)} / " \
-                 f"{_f(_quantile(c.clearances, 0.05))}"
+                 f"{_f(quantile(c.clearances, 0.05))}"
             lines.append(f"| {v} | {lat} | {loss} | {c.n} | {_pct(c.reached, c.n)} | {_pct(c.collided, c.n)} | "
                          f"{c.timeout} | {c.failed} | {tr} | {cl} |")
     return lines
-
-
-@dataclass(frozen=True)
-class Paired:
-    """Paired comparison of variants a and b at one setting (same scenarios and seeds)."""
-
-    a: str
-    b: str
-    link: tuple[float, float] | None  # the setting of the linked variant(s); None: neither uses one
-    pairs: int
-    a_collided: int
-    b_collided: int
-    only_a_collided: int
-    only_b_collided: int
-    a_reached: int
-    b_reached: int
-    only_a_reached: int
-    only_b_reached: int
-    time_ratio_diff: float | None  # median of a - b over pairs where both reached
-    clearance_diff: float | None  # median of a - b over all pairs
-    time_ratio_mean_diff: float | None = None  # mean of a - b over pairs where both reached
-    clearance_mean_diff: float | None = None  # mean of a - b over all pairs
-
-    @property
-    def p_collision(self) -> float:
-        return mcnemar_p(self.only_a_collided, self.only_b_collided)
-
-    @property
-    def p_success(self) -> float:
-        return mcnemar_p(self.only_a_reached, self.only_b_reached)
-
-
-def paired(runs: Sequence[Run], a: str, b: str) -> list[Paired]:
-    """Compare a with b per setting; a link-less variant pairs with every setting of the other."""
-    by = {(r.variant, r.link, r.scenario, r.seed): r for r in runs}
-    links_a = sorted({r.link for r in runs if r.variant == a}, key=lambda x: (-1.0, -1.0) if x is None else x)
-    links_b = {r.link for r in runs if r.variant == b}
-    out = []
-    for la in links_a:
-        if la is None:
-            settings = sorted(links_b, key=lambda x: (-1.0, -1.0) if x is None else x)
-        else:
-            settings = [la] if la in links_b else ([None] if None in links_b else [])
-        for lb in settings:
-            link = la if la is not None else lb
-            keys = [(r.scenario, r.seed) for r in runs if r.variant == a and r.link == la]
-            pairs = [(by[(a, la, s, sd)], by[(b, lb, s, sd)]) for s, sd in keys if (b, lb, s, sd) in by]
-            if not pairs:
-                continue
-            ac = [x.outcome == "collision" for x, _ in pairs]
-            bc = [y.outcome == "collision" for _, y in pairs]
-            ar = [x.outcome == "reached" for x, _ in pairs]
-            br = [y.outcome == "reached" for _, y in pairs]
-            trd = [x.time_ratio - y.time_ratio for x, y in pairs
-                   if x.time_ratio is not None and y.time_ratio is not None and x.outcome == y.outcome == "reached"]
-            cld = [x.min_clearance_m - y.min_clearance_m for x, y in pairs
-                   if x.min_clearance_m is not None and y.min_clearance_m is not None]
-            out.append(Paired(a, b, link, len(pairs), sum(ac), sum(bc),
-                              sum(x and not y for x, y in zip(ac, bc, strict=True)),
-                              sum(y and not x for x, y in zip(ac, bc, strict=True)), sum(ar), sum(br),
-                              sum(x and not y for x, y in zip(ar, br, strict=True)),
-                              sum(y and not x for x, y in zip(ar, br, strict=True)),
-                              statistics.median(trd) if trd else None, statistics.median(cld) if cld else None,
-                              statistics.fmean(trd) if trd else None, statistics.fmean(cld) if cld else None))
-    return out
 
 
 def _setting(link: tuple[float, float] | None) -> str:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 
 from deploy.cli import main as deploy_main
-from deploy.report import PLOTS, mcnemar_p, paired, read_results, wilson, write_plots, write_report
-from deploy.results import write_results
+from deploy.report import PLOTS, write_plots, write_report
+from deploy.results import read_results, write_results
+from deploy.stats import mcnemar_p, paired, wilson
 
 
 def row(variant: str, scenario: str, outcome: str, latency: float | None = None, loss: float | None = None,
