@@ -16,194 +16,32 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from deploy.results import Run, read_results, to_runs
+from deploy.plots import PLOTS, write_plots
+from deploy.results import Run, read_results
 from deploy.stats import (
     NO_LINK,
     Cell,
     Paired,
     group,
     link_key,
-    mean_ci_half,
     paired,
     quantile,
-    rate_pct,
     variant_order,
     wilson,
 )
 from protocol.cli import EXIT_USAGE
 
 ALPHA = 0.05  # significance level of the paired comparisons
-PLOTS = ("rates_vs_latency.png", "time_ratio_vs_latency.png", "clearance.png")
 COMPARISONS = (  # (a, b): "a vs b", reported when both are in the results
     ("fuzzy+workcell", "fuzzy"),
     ("fuzzy+vo", "fuzzy+workcell"),
     ("fuzzy+vo", "fuzzy"),
     ("fuzzy", "direct"),
 )
-DODGE = 0.012  # x offset between variants in the latency plots, as a fraction of the latency span
-
-
-# --------------------------------------------------------------------------- plots
-
-
-def write_plots(rows: Iterable[dict[str, Any]] | Sequence[Run], out: str | Path) -> list[Path]:
-    """Draw the three plots into ``out``; returns their paths (none without runs)."""
-    runs = list(rows)
-    if runs and not isinstance(runs[0], Run):
-        runs = to_runs(runs)
-    if not runs:
-        return []
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    groups = group(runs)
-    variants = variant_order(runs)
-    linked = [v for v in variants if any(k[0] == v and k[1] is not None for k in groups)]
-    latencies = sorted({k[1][0] for k in groups if k[1] is not None}) or [0.0]
-    losses = sorted({k[1][1] for k in groups if k[1] is not None}) or [0.0]
-    colors = dict(zip(variants, plt.rcParams["axes.prop_cycle"].by_key()["color"] * 3, strict=False))
-    span = (max(latencies) - min(latencies)) or 100.0
-    dodge = {v: (i - (len(linked) - 1) / 2) * DODGE * span for i, v in enumerate(linked)}  # [ms] x offsets
-    paths = []
-
-    def rate_panels(ax_row, metric: str, ylabel: str) -> None:
-        for ax, loss in zip(ax_row, losses, strict=True):
-            for v in variants:
-                if v in linked:
-                    xs, ys, lo, hi = [], [], [], []
-                    for lat in latencies:
-                        rs = groups.get((v, (lat, loss)), [])
-                        if not rs:
-                            continue
-                        k = sum(r.outcome == metric for r in rs)
-                        a, b = wilson(k, len(rs))
-                        xs.append(lat + dodge[v])
-                        ys.append(100 * k / len(rs))
-                        lo.append(max(0.0, 100 * (k / len(rs) - a)))  # >= 0 despite rounding at 0 % / 100 %
-                        hi.append(max(0.0, 100 * (b - k / len(rs))))
-                    ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, color=colors[v], label=v)
-                elif (v, None) in groups:
-                    rs = groups[(v, None)]
-                    ax.axhline(100 * sum(r.outcome == metric for r in rs) / len(rs), ls="--", color=colors[v],
-                               label=f"{v} ({NO_LINK})")
-            ax.set_title(f"loss {loss:g}")
-            ax.set_xlabel("one-way latency [ms]")
-            ax.set_ylabel(ylabel)
-            ax.set_ylim(-3, 103)
-            ax.grid(True, alpha=0.3)
-
-    if len(latencies) == 1:  # one link setting per loss level: bars per planner say more than lines
-        paths += _bar_plots(plt, runs, groups, variants, latencies[0], losses, colors, out)
-        return paths + [_clearance_plot(plt, matplotlib, groups, variants, out)]
-    fig, axes = plt.subplots(2, len(losses), figsize=(4.2 * len(losses) + 1, 7), squeeze=False, sharex=True)
-    rate_panels(axes[0], "reached", "success rate [%]")
-    rate_panels(axes[1], "collision", "collision rate [%]")
-    axes[0][0].legend(fontsize=8, loc="best")
-    fig.suptitle(f"Success and collisions vs latency ({len(runs)} runs, 95 % Wilson intervals)")
-    fig.tight_layout()
-    paths.append(_save(fig, out / PLOTS[0], plt))
-
-    fig, axes = plt.subplots(1, len(losses), figsize=(4.2 * len(losses) + 1, 3.8), squeeze=False, sharey=True)
-    for ax, loss in zip(axes[0], losses, strict=True):
-        for v in variants:
-            if v in linked:
-                pts = [(lat, Cell.of(groups.get((v, (lat, loss)), [])).time_ratios) for lat in latencies]
-                pts = [(lat, tr) for lat, tr in pts if tr]
-                ax.errorbar([p[0] + dodge[v] for p in pts], [statistics.fmean(p[1]) for p in pts],
-                            yerr=[mean_ci_half(p[1]) for p in pts], marker="o", capsize=3, color=colors[v], label=v)
-            elif (v, None) in groups and Cell.of(groups[(v, None)]).time_ratios:
-                ax.axhline(statistics.fmean(Cell.of(groups[(v, None)]).time_ratios), ls="--", color=colors[v],
-                           label=f"{v} ({NO_LINK})")
-        ax.set_title(f"loss {loss:g}")
-        ax.set_xlabel("one-way latency [ms]")
-        ax.grid(True, alpha=0.3)
-    axes[0][0].set_ylabel("time to goal / straight-line bound")
-    axes[0][0].legend(fontsize=8, loc="best")
-    fig.suptitle("Time ratio of the runs that reached the goal (mean, 95 % CI)")
-    fig.tight_layout()
-    paths.append(_save(fig, out / PLOTS[1], plt))
-
-    paths.append(_clearance_plot(plt, matplotlib, groups, variants, out))
-    return paths
-
-
-def _clearance_plot(plt: Any, matplotlib: Any, groups: dict, variants: list[str], out: Path) -> Path:
-    """Box plot of the minimum clearance per variant and latency (all loss levels pooled)."""
-    labels, data = [], []
-    for v in variants:
-        lats = sorted({k[1][0] for k in groups if k[0] == v and k[1] is not None})
-        if not lats:
-            data.append([r.min_clearance_m for r in groups.get((v, None), []) if r.min_clearance_m is not None])
-            labels.append(f"{v} ({NO_LINK})")
-        for lat in lats:
-            data.append([r.min_clearance_m for (vv, link), rs in groups.items() if vv == v and link and link[0] == lat
-                         for r in rs if r.min_clearance_m is not None])
-            labels.append(f"{v} @ {lat:g} ms")
-    fig, ax = plt.subplots(figsize=(7.5, 0.45 * len(labels) + 1.6))
-    horizontal = ({"orientation": "horizontal"} if tuple(int(x) for x in matplotlib.__version__.split(".")[:2]) >= (3, 10)
-                  else {"vert": False})
-    ax.boxplot(data, whis=(5, 95), showfliers=True, flierprops={"markersize": 2}, **horizontal)
-    ax.set_yticks(range(1, len(labels) + 1), labels, fontsize=8)
-    ax.axvline(0.0, color="red", lw=1, ls=":", label="contact")
-    ax.invert_yaxis()
-    ax.set_xlabel("minimum clearance over the run [m] (boundary to boundary; all loss levels)")
-    ax.grid(True, axis="x", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title("Distribution of minimum clearance (box: quartiles, whiskers: 5-95 %)")
-    fig.tight_layout()
-    return _save(fig, out / PLOTS[2], plt)
-
-
-def _bar_plots(plt: Any, runs: Sequence[Run], groups: dict, variants: list[str], latency: float,
-               losses: list[float], colors: dict[str, str], out: Path) -> list[Path]:
-    """Rates and time ratio per planner as bars, when the sweep has a single latency."""
-    def cell(v: str, loss: float) -> list[Run]:
-        return groups.get((v, (latency, loss))) or groups.get((v, None)) or []
-
-    fig, axes = plt.subplots(2, len(losses), figsize=(max(6.5, 4.2 * len(losses) + 1), 7), squeeze=False)
-    for row, (metric, ylabel) in enumerate((("reached", "success rate [%]"), ("collision", "collision rate [%]"))):
-        for ax, loss in zip(axes[row], losses, strict=True):
-            for i, v in enumerate(variants):
-                rs = cell(v, loss)
-                if rs:
-                    y, lo, hi = rate_pct(rs, metric)
-                    ax.bar(i, y, color=colors[v], yerr=[[lo], [hi]], capsize=4)
-                    ax.annotate(f"{y:.1f}", (i, y + hi + 1), ha="center", fontsize=8)
-            ax.set_xticks(range(len(variants)), variants, fontsize=8)
-            ax.set_ylabel(ylabel)
-            ax.set_ylim(0, 108)
-            ax.set_title(f"{latency:g} ms, loss {loss:g} (no-link planners: alone)", fontsize=9)
-            ax.grid(True, axis="y", alpha=0.3)
-    fig.suptitle(f"Success and collisions per planner ({len(runs)} runs, 95 % Wilson intervals)")
-    fig.tight_layout()
-    paths = [_save(fig, out / PLOTS[0], plt)]
-    fig, axes = plt.subplots(1, len(losses), figsize=(max(6.5, 4.2 * len(losses) + 1), 3.8), squeeze=False)
-    for ax, loss in zip(axes[0], losses, strict=True):
-        for i, v in enumerate(variants):
-            tr = Cell.of(cell(v, loss)).time_ratios
-            if tr:
-                ax.bar(i, statistics.fmean(tr), color=colors[v], yerr=mean_ci_half(tr), capsize=4)
-        ax.set_xticks(range(len(variants)), variants, fontsize=8)
-        ax.set_ylabel("time to goal / straight-line bound")
-        ax.set_title(f"{latency:g} ms, loss {loss:g}", fontsize=9)
-        ax.grid(True, axis="y", alpha=0.3)
-    fig.suptitle("Time ratio of the runs that reached the goal (mean, 95 % CI)")
-    fig.tight_layout()
-    return paths + [_save(fig, out / PLOTS[1], plt)]
-
-
-def _save(fig: Any, path: Path, plt: Any) -> Path:
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
 
 
 # --------------------------------------------------------------------------- report

@@ -8,7 +8,7 @@ the link carries nothing and they run once per scenario and seed, with empty lat
 ``fuzzy+workcell`` is the paper (the workcell's collision-index search); ``fuzzy+vo`` has the
 velocity-obstacle baseline in the workcell. ``direct+workcell`` and ``direct+vo`` work too.
 At the end all runs in DIR go into ``DIR/results.csv`` (parameters and every summary.json field,
-flattened with dots) and the plots are drawn (deploy.report).
+flattened with dots) and the plots are drawn (deploy.plots).
 
     python -m deploy sweep table1 --latency-ms 0,100,200,400,800 --loss 0,0.1,0.3 --seeds 3 --jobs 2 --out runs/t1
     python -m deploy sweep random-200 --planners direct,fuzzy,fuzzy+workcell,fuzzy+vo --jobs 2 --out runs/r200
@@ -253,7 +253,7 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
         bar.close()
     rows = collect_rows(out)
     results = write_results(rows, out / "results.csv")
-    from deploy.report import write_plots  # matplotlib only once the runs are done
+    from deploy.plots import write_plots  # matplotlib only once the runs are done
 
     plots = write_plots(rows, out)
     return SweepResult(len(planned), len(planned) - len(todo), outcomes, results, plots, interrupted)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from deploy.cli import main as deploy_main
-from deploy.report import PLOTS, write_plots, write_report
+from deploy.plots import PLOTS, write_plots
+from deploy.report import write_report
 from deploy.results import read_results, write_results
 from deploy.stats import mcnemar_p, paired, wilson
 
