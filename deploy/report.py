@@ -1,20 +1,15 @@
-"""Plots and a Markdown report of a sweep, from its results.csv (or the rows the sweep collected).
-
-Plots: success and collision rate against latency, one panel per loss level (95 % Wilson
-intervals; a variant that uses no link is a dashed level line); mean time ratio of the runs
-that reached the goal against latency; the distribution of minimum clearance per variant and
-latency. The report tabulates success, collisions, time ratio and clearance per planner x
-latency x loss, embeds the plots, and compares the variants pairwise on the same scenarios
-and seeds (exact McNemar test on the runs where exactly one of the two collided), saying
-plainly where one does better or worse.
+"""The Markdown report of a sweep, from its results.csv: success, collisions, time ratio and
+clearance per planner x latency x loss, the plots embedded (drawn again by deploy.plots), and the
+variants compared pairwise on the same scenarios and seeds (exact McNemar test on the runs where
+exactly one of the two collided, deploy.stats), saying plainly where one does better or worse.
 
     python -m deploy report runs/sweep            # -> runs/sweep/report.md (+ the plots)
+    write_report("runs/sweep", title="Table I")    # the same from Python
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -28,6 +23,8 @@ from deploy.stats import (
     Paired,
     group,
     link_key,
+    mean_or_none,
+    median_or_none,
     paired,
     quantile,
     variant_order,
@@ -42,9 +39,8 @@ COMPARISONS = (  # (a, b): "a vs b", reported when both are in the results
     ("fuzzy+vo", "fuzzy"),
     ("fuzzy", "direct"),
 )
-
-
-# --------------------------------------------------------------------------- report
+PLOT_CAPTIONS = {PLOTS[0]: "Success and collision rate against latency, one column per loss level",
+                 PLOTS[1]: "Time ratio against latency", PLOTS[2]: "Distribution of minimum clearance"}
 
 
 def _pct(k: int, n: int) -> str:
@@ -69,10 +65,8 @@ def results_table(runs: Sequence[Run]) -> list[str]:
         for link in links:
             c = Cell.of(groups[(v, link)])
             lat, loss = (NO_LINK, "-") if link is None else (f"{link[0]:g}", f"{link[1]:g}")
-            tr = f"{_f(statistics.fmean(c.time_ratios) if c.time_ratios else None, '.3f')} / " \
-                 f"{_f(statistics.median(c.time_ratios) if c.time_ratios else None, '.3f')}"
-            cl = f"{_f(statistics.median(c.clearances) if c.clearances else None)} / " \
-                 f"{_f(quantile(c.clearances, 0.05))}"
+            tr = f"{_f(mean_or_none(c.time_ratios), '.3f')} / {_f(median_or_none(c.time_ratios), '.3f')}"
+            cl = f"{_f(median_or_none(c.clearances))} / {_f(quantile(c.clearances, 0.05))}"
             lines.append(f"| {v} | {lat} | {loss} | {c.n} | {_pct(c.reached, c.n)} | {_pct(c.collided, c.n)} | "
                          f"{c.timeout} | {c.failed} | {tr} | {cl} |")
     return lines
@@ -89,22 +83,33 @@ def a_vs(diff: float, more: str, less: str, eps: float = 5e-4) -> str:
 
 def verdict(p: Paired) -> list[str]:
     """Plain sentences about one paired comparison."""
+    head = f"**{p.a} vs {p.b}** at {_setting(p.link)} ({p.pairs} paired runs):"
+    extra = _differences(p)
+    return [f"- {head} {_collisions(p)}; {_successes(p)}" + (f"; {', '.join(extra)}." if extra else ".")]
+
+
+def _collisions(p: Paired) -> str:
     n = p.pairs
-    head = f"**{p.a} vs {p.b}** at {_setting(p.link)} ({n} paired runs):"
     if p.p_collision < ALPHA:
         word = "lower" if p.a_collided < p.b_collided else "higher"
-        col = (f"{p.a} has a **{word}** collision rate ({100 * p.a_collided / n:.1f} % vs "
-               f"{100 * p.b_collided / n:.1f} %; it collided alone in {p.only_a_collided} runs, {p.b} alone in "
-               f"{p.only_b_collided}; McNemar p = {p.p_collision:.2g})")
-    else:
-        col = (f"no clear difference in collisions ({100 * p.a_collided / n:.1f} % vs {100 * p.b_collided / n:.1f} %, "
-               f"discordant {p.only_a_collided}/{p.only_b_collided}, p = {p.p_collision:.2g})")
+        return (f"{p.a} has a **{word}** collision rate ({100 * p.a_collided / n:.1f} % vs "
+                f"{100 * p.b_collided / n:.1f} %; it collided alone in {p.only_a_collided} runs, {p.b} alone in "
+                f"{p.only_b_collided}; McNemar p = {p.p_collision:.2g})")
+    return (f"no clear difference in collisions ({100 * p.a_collided / n:.1f} % vs {100 * p.b_collided / n:.1f} %, "
+            f"discordant {p.only_a_collided}/{p.only_b_collided}, p = {p.p_collision:.2g})")
+
+
+def _successes(p: Paired) -> str:
+    n = p.pairs
     if p.p_success < ALPHA:
         word = "higher" if p.a_reached > p.b_reached else "lower"
-        suc = (f"a **{word}** success rate ({100 * p.a_reached / n:.1f} % vs {100 * p.b_reached / n:.1f} %, "
-               f"p = {p.p_success:.2g})")
-    else:
-        suc = f"similar success ({100 * p.a_reached / n:.1f} % vs {100 * p.b_reached / n:.1f} %, p = {p.p_success:.2g})"
+        return (f"a **{word}** success rate ({100 * p.a_reached / n:.1f} % vs {100 * p.b_reached / n:.1f} %, "
+                f"p = {p.p_success:.2g})")
+    return f"similar success ({100 * p.a_reached / n:.1f} % vs {100 * p.b_reached / n:.1f} %, p = {p.p_success:.2g})"
+
+
+def _differences(p: Paired) -> list[str]:
+    """Phrases on the time-ratio and clearance differences, where there are any."""
     extra = []
     if p.time_ratio_diff is not None:
         mean = p.time_ratio_mean_diff or 0.0
@@ -113,45 +118,64 @@ def verdict(p: Paired) -> list[str]:
     if p.clearance_diff is not None:
         mean = p.clearance_mean_diff or 0.0
         extra.append(f"clearance difference median {p.clearance_diff:+.2f} m, mean {mean:+.2f} m")
-    return [f"- {head} {col}; {suc}" + (f"; {', '.join(extra)}." if extra else ".")]
+    return extra
 
 
 def render_report(runs: Sequence[Run], title: str, plots: Sequence[str]) -> str:
-    """The Markdown text of the report."""
+    """The Markdown text of the report.
+
+    Args:
+        runs: the sweep's runs.
+        title: the report's heading.
+        plots: file names of the plots to embed (relative to the report).
+    """
+    if not runs:
+        return "\n".join([f"# {title}", "", "No runs.", ""]) + "\n"
+    lines = _intro(runs, title) + results_table(runs) + _comparisons(runs) + _plot_section(plots)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def _intro(runs: Sequence[Run], title: str) -> list[str]:
+    """Title, what was run and what the columns mean, down to the Results heading."""
     scenarios = sorted({r.scenario for r in runs})
     seeds = sorted({r.seed for r in runs})
     lat = sorted({r.latency_ms for r in runs if r.latency_ms is not None})
     loss = sorted({r.loss for r in runs if r.loss is not None})
-    lines = [f"# {title}", "",
-             f"{len(runs)} runs: {len(scenarios)} scenario(s)"
-             f" ({', '.join(scenarios[:6])}{', ...' if len(scenarios) > 6 else ''}), seeds {seeds[0]}-{seeds[-1]}"
-             if runs else "No runs.", ""]
-    if not runs:
-        return "\n".join(lines) + "\n"
-    lines += [f"Planners: {', '.join(variant_order(runs))}. Latency [ms]: {', '.join(f'{x:g}' for x in lat) or '-'}; "
-              f"loss: {', '.join(f'{x:g}' for x in loss) or '-'}. Every run is the real processes over Zenoh in "
-              "lockstep; a planner without the workcell uses no link and is listed once (\"no link\").", "",
-              "Success = reached the goal; collision = touched a moving obstacle, a wall or clutter; time ratio = "
-              "time to goal / (straight-line distance / top speed), over the runs that reached the goal; "
-              "clearance = smallest boundary-to-boundary gap over the run (0 or less = contact). "
-              "Intervals are 95 % Wilson intervals.", "", "## Results", ""]
-    lines += results_table(runs)
+    return [f"# {title}", "",
+            f"{len(runs)} runs: {len(scenarios)} scenario(s)"
+            f" ({', '.join(scenarios[:6])}{', ...' if len(scenarios) > 6 else ''}), seeds {seeds[0]}-{seeds[-1]}", "",
+            f"Planners: {', '.join(variant_order(runs))}. Latency [ms]: {', '.join(f'{x:g}' for x in lat) or '-'}; "
+            f"loss: {', '.join(f'{x:g}' for x in loss) or '-'}. Every run is the real processes over Zenoh in "
+            "lockstep; a planner without the workcell uses no link and is listed once (\"no link\").", "",
+            "Success = reached the goal; collision = touched a moving obstacle, a wall or clutter; time ratio = "
+            "time to goal / (straight-line distance / top speed), over the runs that reached the goal; "
+            "clearance = smallest boundary-to-boundary gap over the run (0 or less = contact). "
+            "Intervals are 95 % Wilson intervals.", "", "## Results", ""]
+
+
+def _comparisons(runs: Sequence[Run]) -> list[str]:
+    """The paired comparisons of the COMPARISONS whose two variants are both in ``runs``."""
     present = set(variant_order(runs))
     comps = [c for c in COMPARISONS if c[0] in present and c[1] in present]
-    if comps:
-        lines += ["", "## Comparisons on the same scenarios and seeds", "",
-                  f"Paired by scenario and seed; collision and success differences tested with the exact McNemar "
-                  f"test on the discordant pairs (significant at p < {ALPHA:g}).", ""]
-        for a, b in comps:
-            for p in paired(runs, a, b):
-                lines += verdict(p)
-    if plots:
-        lines += ["", "## Plots", ""]
-        names = {PLOTS[0]: "Success and collision rate against latency, one column per loss level",
-                 PLOTS[1]: "Time ratio against latency", PLOTS[2]: "Distribution of minimum clearance"}
-        for p in plots:
-            lines += [f"### {names.get(p, p)}", "", f"![{names.get(p, p)}]({p})", ""]
-    return "\n".join(lines).rstrip() + "\n"
+    if not comps:
+        return []
+    lines = ["", "## Comparisons on the same scenarios and seeds", "",
+             f"Paired by scenario and seed; collision and success differences tested with the exact McNemar "
+             f"test on the discordant pairs (significant at p < {ALPHA:g}).", ""]
+    for a, b in comps:
+        for p in paired(runs, a, b):
+            lines += verdict(p)
+    return lines
+
+
+def _plot_section(plots: Sequence[str]) -> list[str]:
+    if not plots:
+        return []
+    lines = ["", "## Plots", ""]
+    for p in plots:
+        caption = PLOT_CAPTIONS.get(p, p)
+        lines += [f"### {caption}", "", f"![{caption}]({p})", ""]
+    return lines
 
 
 def write_report(sweep_dir: str | Path, title: str | None = None) -> Path:
@@ -168,12 +192,14 @@ def write_report(sweep_dir: str | Path, title: str | None = None) -> Path:
 
 
 def add_report_parser(sub: Any) -> None:
+    """Add the ``report`` subcommand to an argparse subparsers object."""
     r = sub.add_parser("report", help="write DIR/report.md (tables and plots) from a sweep's results.csv")
     r.add_argument("dir", type=Path, help="sweep folder holding results.csv")
     r.add_argument("--title", default=None, help="report title (default: the folder name)")
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    """Run ``deploy report``; returns the exit code (EXIT_USAGE without a readable results.csv)."""
     try:
         path = write_report(args.dir, args.title)
     except (OSError, ValueError, KeyError) as exc:
