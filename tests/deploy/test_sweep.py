@@ -10,8 +10,10 @@ import pytest
 import yaml
 
 from deploy.cli import main as deploy_main
+from deploy.jobs import Job, parse_floats, parse_variant, plan_jobs
 from deploy.results import collect_rows
-from deploy.sweep import Job, _Runner, parse_floats, parse_variant, plan_jobs, sweep
+from deploy.runner import JobRunner
+from deploy.sweep import sweep
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -76,7 +78,7 @@ def test_two_by_two_sweep_completes_and_resumes(tmp_path) -> None:
 def test_a_failed_run_keeps_a_row(tmp_path, monkeypatch) -> None:
     job = Job("short", "short", parse_variant("fuzzy+workcell"), 0.0, 0.0, 0, 10.0)
     monkeypatch.setattr(Job, "argv", lambda self, out, record, maps: [sys.executable, "-c", "raise SystemExit(5)"])
-    assert _Runner(tmp_path / "runs", None, False).run(job) == "failed"
+    assert JobRunner(tmp_path / "runs", None, False).run(job) == "failed"
     (row,) = collect_rows(tmp_path)
     assert row["outcome"] == "failed" and "exited with code 5" in row["failure"]
     assert row["run_id"] == job.run_id and not row["reached"]

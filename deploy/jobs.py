@@ -1,0 +1,128 @@
+"""What a sweep runs: planner variants (``fuzzy``, ``direct``, ``<agent>+workcell``, ``<agent>+vo``),
+the scenarios of a target (a shipped name, a path, a comma list or a suite), every combination of
+scenario x variant x latency x loss x seed as a ``Job`` (with its run id and ``deploy run`` command
+line), and whether a run folder is already done.
+
+    jobs = plan_jobs(resolve_targets("table1", out), [parse_variant("fuzzy+workcell")], [0, 200], [0], range(3))
+    todo = [j for j in jobs if run_state(out / "runs" / j.run_id) == "todo"]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cell.scenario import list_scenarios, load_scenario
+from deploy.suites import is_suite, write_suite
+from robot_agent.planners import PLANNERS
+
+STRATEGY_OF = {"workcell": "paper", "vo": "vo"}  # variant suffix -> workcell --strategy
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A named planner configuration: the agent's planner and the workcell's rule (None = none)."""
+
+    name: str
+    agent: str
+    strategy: str | None
+
+    @property
+    def uses_link(self) -> bool:
+        return self.strategy is not None
+
+
+def parse_variant(name: str) -> Variant:
+    """``fuzzy``, ``direct``, ``<agent>+workcell`` (the paper) or ``<agent>+vo``."""
+    agent, _, suffix = name.partition("+")
+    if agent not in PLANNERS or (suffix and suffix not in STRATEGY_OF):
+        raise ValueError(f"planner variant {name!r}: expected <{'|'.join(PLANNERS)}>[+workcell|+vo]")
+    return Variant(name, agent, STRATEGY_OF.get(suffix))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the sweep; ``latency_ms``/``loss`` are None for variants that use no link."""
+
+    scenario: str  # scenario name (for the run id)
+    scenario_arg: str  # what `deploy run` loads: a shipped name or a path
+    variant: Variant
+    latency_ms: float | None
+    loss: float | None
+    seed: int
+    duration_s: float
+
+    @property
+    def run_id(self) -> str:
+        link = "nolink" if self.latency_ms is None else f"lat{self.latency_ms:g}_loss{self.loss:g}"
+        return f"{self.scenario}__{self.variant.name}__{link}__s{self.seed}"
+
+    def params(self) -> dict[str, Any]:
+        return {"run_id": self.run_id, "variant": self.variant.name, "scenario": self.scenario, "seed": self.seed,
+                "latency_ms": self.latency_ms, "loss": self.loss, "link_used": self.variant.uses_link,
+                "agent_planner": self.variant.agent, "workcell_strategy": self.variant.strategy}
+
+    def argv(self, out: Path, record: str | None, maps: bool) -> list[str]:
+        argv = [sys.executable, "-m", "deploy", "run", self.scenario_arg, "--planner", self.variant.agent,
+                "--seed", str(self.seed), "--out", str(out), "-q",
+                "--latency-ms", repr(self.latency_ms or 0.0), "--loss", repr(self.loss or 0.0)]
+        argv += ["--no-workcell"] if self.variant.strategy is None else ["--workcell-strategy", self.variant.strategy]
+        if not maps:
+            argv.append("--no-map")
+        if record:
+            argv += ["--record", str(out / record)]
+        return argv
+
+
+def parse_floats(text: str, what: str) -> list[float]:
+    """``"0,100,200"`` -> [0.0, 100.0, 200.0] (ValueError naming ``what`` otherwise)."""
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ValueError(f"{what}: expected comma-separated numbers, got {text!r}") from None
+    if not values or any(v < 0 or v != v for v in values):
+        raise ValueError(f"{what}: expected one or more numbers >= 0, got {text!r}")
+    return values
+
+
+def resolve_targets(target: str, out: Path) -> list[tuple[str, str, float]]:
+    """(name, argument for `deploy run`, duration [s]) of each scenario of a name, path, list or suite."""
+    if is_suite(target):
+        paths = write_suite(target, out)
+        return [(p.stem, str(p.resolve()), load_scenario(p).duration_s) for p in paths]
+    out_list = []
+    for part in [t for t in target.split(",") if t]:
+        scenario = load_scenario(part)
+        arg = part if part in list_scenarios() else str(Path(part).resolve())
+        out_list.append((scenario.name, arg, scenario.duration_s))
+    return out_list
+
+
+def plan_jobs(targets: Sequence[tuple[str, str, float]], variants: Sequence[Variant], latencies: Sequence[float],
+              losses: Sequence[float], seeds: Iterable[int]) -> list[Job]:
+    """Every combination; a variant without a link runs once per scenario and seed."""
+    jobs: dict[str, Job] = {}
+    seeds = list(seeds)
+    for name, arg, duration in targets:
+        for v in variants:
+            links = [(lat, loss) for lat in latencies for loss in losses] if v.uses_link else [(None, None)]
+            for lat, loss in links:
+                for seed in seeds:
+                    job = Job(name, arg, v, lat, loss, seed, duration)
+                    jobs.setdefault(job.run_id, job)
+    return list(jobs.values())
+
+
+def run_state(run_dir: Path, retry_failed: bool = False) -> str:
+    """``"done"`` (skip), or ``"todo"`` for a missing, interrupted (or, when asked, failed) run."""
+    try:
+        s = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return "todo"
+    if s.get("failure") == "interrupted" or (retry_failed and s.get("outcome") == "failed"):
+        return "todo"
+    return "done"
