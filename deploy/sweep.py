@@ -8,7 +8,8 @@ the link carries nothing and they run once per scenario and seed, with empty lat
 ``fuzzy+workcell`` is the paper (the workcell's collision-index search); ``fuzzy+vo`` has the
 velocity-obstacle baseline in the workcell. ``direct+workcell`` and ``direct+vo`` work too.
 At the end all runs in DIR go into ``DIR/results.csv`` (parameters and every summary.json field,
-flattened with dots) and the plots are drawn (deploy.plots).
+flattened with dots; deploy.results) and the plots are drawn (deploy.plots). The plan is made
+by deploy.jobs and each run started and watched by deploy.runner.
 
     python -m deploy sweep table1 --latency-ms 0,100,200,400,800 --loss 0,0.1,0.3 --seeds 3 --jobs 2 --out runs/t1
     python -m deploy sweep random-200 --planners direct,fuzzy,fuzzy+workcell,fuzzy+vo --jobs 2 --out runs/r200
@@ -31,7 +32,15 @@ from typing import Any
 from tqdm import tqdm
 
 from cell.scenario import ScenarioError, list_scenarios
-from deploy.jobs import Variant, parse_floats, parse_variant, plan_jobs, resolve_targets, run_state
+from deploy.jobs import (
+    Job,
+    Variant,
+    parse_floats,
+    parse_variant,
+    plan_jobs,
+    resolve_targets,
+    run_state,
+)
 from deploy.results import collect_rows, write_results
 from deploy.runner import JobRunner
 from protocol.cli import EXIT_USAGE
@@ -42,12 +51,14 @@ MAX_JOBS = 8
 
 @dataclass
 class SweepResult:
-    planned: int
-    skipped: int
-    outcomes: Counter
+    """What one call of ``sweep`` did."""
+
+    planned: int  # runs in the plan
+    skipped: int  # of them, already done in the sweep folder
+    outcomes: Counter  # outcome -> runs this time
     results_csv: Path
     plots: list[Path]
-    interrupted: bool = False
+    interrupted: bool = False  # Ctrl-C or SIGTERM ended it early
 
 
 def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequence[float], losses: Sequence[float],
@@ -58,11 +69,21 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
     targets = resolve_targets(target, out)
     planned = plan_jobs(targets, variants, latencies, losses, range(seeds))
     todo = [j for j in planned if run_state(out / "runs" / j.run_id, retry_failed) == "todo"]
-    runner = JobRunner(out / "runs", record, maps)
-    outcomes: Counter[str] = Counter()
-    interrupted = False
     bar = tqdm(total=len(todo), desc=f"sweep {target}", unit="run", file=sys.stderr, disable=not progress,
                dynamic_ncols=True)
+    outcomes, interrupted = _run_all(JobRunner(out / "runs", record, maps), todo, jobs, bar)
+    rows = collect_rows(out)
+    results = write_results(rows, out / "results.csv")
+    from deploy.plots import write_plots  # matplotlib only once the runs are done
+
+    plots = write_plots(rows, out)
+    return SweepResult(len(planned), len(planned) - len(todo), outcomes, results, plots, interrupted)
+
+
+def _run_all(runner: JobRunner, todo: Sequence[Job], jobs: int, bar: tqdm) -> tuple[Counter[str], bool]:
+    """Run ``todo``, ``jobs`` at a time; (outcome counts, whether Ctrl-C/SIGTERM ended it early)."""
+    outcomes: Counter[str] = Counter()
+    interrupted = False
     pool = ThreadPoolExecutor(max_workers=max(1, jobs))
     try:
         futures = [pool.submit(runner.run, j) for j in todo]
@@ -76,15 +97,11 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         bar.close()
-    rows = collect_rows(out)
-    results = write_results(rows, out / "results.csv")
-    from deploy.plots import write_plots  # matplotlib only once the runs are done
-
-    plots = write_plots(rows, out)
-    return SweepResult(len(planned), len(planned) - len(todo), outcomes, results, plots, interrupted)
+    return outcomes, interrupted
 
 
 def add_sweep_parser(sub: Any) -> None:
+    """Add the ``sweep`` subcommand to an argparse subparsers object."""
     s = sub.add_parser("sweep", help="run every scenario x planner x latency x loss x seed combination")
     s.add_argument("target", help=f"shipped scenario ({', '.join(list_scenarios())}), a YAML path, a comma list "
                                   "of them, or a suite random-N")
@@ -106,6 +123,7 @@ def _interrupt(signum: int, frame: Any) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run ``deploy sweep``; SIGTERM ends it like Ctrl-C. Exit code 0, EXIT_USAGE, or 130 if interrupted."""
     previous = signal.signal(signal.SIGTERM, _interrupt)  # end the running runs cleanly, like Ctrl-C
     try:
         return _cmd_sweep(args)
