@@ -33,6 +33,7 @@ class Variant:
 
     @property
     def uses_link(self) -> bool:
+        """Whether the variant has a workcell, so the link's latency and loss matter."""
         return self.strategy is not None
 
 
@@ -58,10 +59,12 @@ class Job:
 
     @property
     def run_id(self) -> str:
+        """``<scenario>__<variant>__<lat..._loss... | nolink>__s<seed>``: the run's folder name."""
         link = "nolink" if self.latency_ms is None else f"lat{self.latency_ms:g}_loss{self.loss:g}"
         return f"{self.scenario}__{self.variant.name}__{link}__s{self.seed}"
 
     def params(self) -> dict[str, Any]:
+        """The run's parameters, as params.json and the PARAM_COLUMNS of results.csv hold them."""
         return {"run_id": self.run_id, "variant": self.variant.name, "scenario": self.scenario, "seed": self.seed,
                 "latency_ms": self.latency_ms, "loss": self.loss, "link_used": self.variant.uses_link,
                 "agent_planner": self.variant.agent, "workcell_strategy": self.variant.strategy}
