@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import csv
+
 import pytest
 
 from deploy.cli import main as deploy_main
 from deploy.plots import PLOTS, write_plots
 from deploy.report import write_report
-from deploy.results import read_results, write_results
-from deploy.stats import mcnemar_p, paired, wilson
+from deploy.results import (
+    DERIVED_COLUMNS,
+    PARAM_COLUMNS,
+    flatten,
+    read_results,
+    to_runs,
+    write_results,
+)
+from deploy.stats import Z95, link_key, mcnemar_p, mean_ci_half, paired, quantile, rate_pct, wilson
 
 
 def row(variant: str, scenario: str, outcome: str, latency: float | None = None, loss: float | None = None,
@@ -74,3 +83,26 @@ def test_a_single_latency_draws_bars_per_planner(tmp_path) -> None:
     rows = [r for r in results(tmp_path) if r["latency_ms"] in (None, 0.0)]
     paths = write_plots(rows, tmp_path / "bars")
     assert [p.name for p in paths] == list(PLOTS) and all(p.stat().st_size > 5_000 for p in paths)
+
+
+def test_stats_helpers_known_values() -> None:
+    assert quantile([], 0.5) is None
+    assert quantile([3.0, 1.0, 2.0, 4.0], 0.5) == pytest.approx(2.5)
+    assert quantile([0.0, 10.0], 0.05) == pytest.approx(0.5)
+    assert mean_ci_half([1.0]) == 0.0
+    assert mean_ci_half([1.0, 3.0]) == pytest.approx(Z95)  # stdev sqrt(2) over sqrt(2) runs
+    runs = to_runs([row("fuzzy", f"s{i}", "reached" if i < 9 else "collision", ratio=1.0) for i in range(10)])
+    y, below, above = rate_pct(runs, "reached")  # 9 of 10: Wilson 59.58 % .. 98.21 %
+    assert (y, below, above) == pytest.approx((90.0, 30.42, 8.21), abs=0.01)
+    assert sorted([(400.0, 0.0), None, (0.0, 0.1)], key=link_key) == [None, (0.0, 0.1), (400.0, 0.0)]
+
+
+def test_results_csv_round_trip(tmp_path) -> None:
+    assert flatten({"a": {"b": 1, "c": [1, 2]}, "d": None}) == {"a.b": 1, "a.c": "[1, 2]", "d": None}
+    rows = results(tmp_path)
+    with open(tmp_path / "results.csv", newline="") as f:
+        header = next(csv.reader(f))
+    assert header[:len(PARAM_COLUMNS) + len(DERIVED_COLUMNS)] == [*PARAM_COLUMNS, *DERIVED_COLUMNS]
+    runs = read_results(tmp_path / "results.csv")
+    assert runs == to_runs(rows)  # the strings of the file read back as the values that were written
+    assert {r.link for r in runs if r.variant == "fuzzy"} == {None}

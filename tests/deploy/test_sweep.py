@@ -84,6 +84,16 @@ def test_a_failed_run_keeps_a_row(tmp_path, monkeypatch) -> None:
     assert row["run_id"] == job.run_id and not row["reached"]
 
 
+def test_a_stopped_runner_starts_nothing(tmp_path, monkeypatch) -> None:
+    job = Job("short", "short", parse_variant("fuzzy"), None, None, 0, 10.0)
+    monkeypatch.setattr(Job, "argv", lambda self, out, record, maps: [sys.executable, "-c", "raise SystemExit(5)"])
+    runner = JobRunner(tmp_path / "runs", None, False)
+    runner.stop()
+    assert runner.run(job) == "skipped"
+    assert (tmp_path / "runs" / job.run_id / "params.json").is_file()
+    assert not (tmp_path / "runs" / job.run_id / "summary.json").exists() and collect_rows(tmp_path) == []
+
+
 def test_bad_flags_are_usage_errors(tmp_path, capsys) -> None:
     assert deploy_main(["sweep", "table1", "--latency-ms", "fast", "--out", str(tmp_path)]) == 2
     assert "--latency-ms" in capsys.readouterr().err
