@@ -10,7 +10,10 @@ import pytest
 import yaml
 
 from deploy.cli import main as deploy_main
-from deploy.sweep import Job, _Runner, collect_rows, parse_floats, parse_variant, plan_jobs, sweep
+from deploy.jobs import Job, parse_floats, parse_variant, plan_jobs
+from deploy.results import collect_rows
+from deploy.runner import JobRunner
+from deploy.sweep import sweep
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -75,10 +78,20 @@ def test_two_by_two_sweep_completes_and_resumes(tmp_path) -> None:
 def test_a_failed_run_keeps_a_row(tmp_path, monkeypatch) -> None:
     job = Job("short", "short", parse_variant("fuzzy+workcell"), 0.0, 0.0, 0, 10.0)
     monkeypatch.setattr(Job, "argv", lambda self, out, record, maps: [sys.executable, "-c", "raise SystemExit(5)"])
-    assert _Runner(tmp_path / "runs", None, False).run(job) == "failed"
+    assert JobRunner(tmp_path / "runs", None, False).run(job) == "failed"
     (row,) = collect_rows(tmp_path)
     assert row["outcome"] == "failed" and "exited with code 5" in row["failure"]
     assert row["run_id"] == job.run_id and not row["reached"]
+
+
+def test_a_stopped_runner_starts_nothing(tmp_path, monkeypatch) -> None:
+    job = Job("short", "short", parse_variant("fuzzy"), None, None, 0, 10.0)
+    monkeypatch.setattr(Job, "argv", lambda self, out, record, maps: [sys.executable, "-c", "raise SystemExit(5)"])
+    runner = JobRunner(tmp_path / "runs", None, False)
+    runner.stop()
+    assert runner.run(job) == "skipped"
+    assert (tmp_path / "runs" / job.run_id / "params.json").is_file()
+    assert not (tmp_path / "runs" / job.run_id / "summary.json").exists() and collect_rows(tmp_path) == []
 
 
 def test_bad_flags_are_usage_errors(tmp_path, capsys) -> None:
