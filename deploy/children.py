@@ -15,15 +15,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cell.scenario import Scenario
+from cell.scenario import Scenario, list_scenarios
 from protocol import keys
-from protocol.cli import child_argv
+from protocol.cli import add_link_args, child_argv, positive
 from protocol.keys import Identity
 from protocol.link import BurstLoss
 from robot_agent import main as agent_main
-from robot_agent.planners import DEFAULT_PLANNER
+from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
 from workcell_server import main as workcell_main
-from workcell_server.strategy import DEFAULT_STRATEGY
+from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES
 from world_sim import main as world_main
 
 
@@ -52,6 +52,50 @@ class RunSpec:
                 "workcell_strategy": self.workcell_strategy if self.workcell else None,
                 "latency_ms": self.latency_ms, "jitter_ms": self.jitter_ms, "loss": self.loss,
                 "horizon": self.horizon}
+
+
+def _horizon(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return value
+
+
+def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The flags of ``deploy run`` (the sweep starts each run with them, see :func:`run_parser`)."""
+    p.add_argument("scenario", help=f"shipped scenario ({', '.join(list_scenarios())}) or a YAML path")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--speed", type=positive, default=1.0, help="real-time factor (realtime mode)")
+    p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
+    p.add_argument("--no-workcell", action="store_true", help="run without the workcell computer")
+    p.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")
+    p.add_argument("--workcell-strategy", choices=STRATEGIES, default=DEFAULT_STRATEGY,
+                   help="workcell decision rule: the paper's search or the velocity-obstacle baseline")
+    p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
+                   help="record every bus message (JSON, sim-time stamps) into an MCAP file")
+    p.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
+    p.add_argument("--cell", default="cell1", help="workcell name used in every key")
+    p.add_argument("--no-map", action="store_true", help="skip drawing map.png")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
+    add_link_args(p)
+    return p
+
+
+def run_parser() -> argparse.ArgumentParser:
+    """A parser of ``python -m deploy run`` alone."""
+    return add_run_args(argparse.ArgumentParser(prog="python -m deploy run"))
+
+
+def spec_from_args(args: argparse.Namespace, scenario_arg: str) -> RunSpec:
+    """The run ``deploy run`` flags ask for."""
+    return RunSpec(scenario_arg=scenario_arg, planner=args.planner, workcell=not args.no_workcell,
+                   workcell_strategy=args.workcell_strategy, horizon=args.horizon, seed=args.seed, mode=args.mode,
+                   speed=args.speed, latency_ms=args.latency_ms, jitter_ms=args.jitter_ms, loss=args.loss,
+                   burst=args.burst, cell=args.cell)
 
 
 @dataclass(frozen=True)

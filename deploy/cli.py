@@ -18,65 +18,29 @@ import time
 from pathlib import Path
 
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
-from deploy.children import RunSpec
+from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
 from deploy.plot import draw_map, read_trajectory
 from deploy.replay import replay
 from deploy.report import add_report_parser, cmd_report
 from deploy.summary import ProcessReports, build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, positive
+from protocol.cli import EXIT_FAILED, EXIT_USAGE
 from protocol.session import install_stop_signals
-from robot_agent.planners import DEFAULT_PLANNER, PLANNERS
-from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES
 
 log = logging.getLogger("deploy")
-
-
-def _horizon(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m deploy", description="Launch and run the shared-control system.")
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run one scenario through world_sim, robot_agent(s) and workcell_server")
-    r.add_argument("scenario", help=f"shipped scenario ({', '.join(list_scenarios())}) or a YAML path")
-    r.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    r.add_argument("--speed", type=positive, default=1.0, help="real-time factor (realtime mode)")
-    r.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
-    r.add_argument("--no-workcell", action="store_true", help="run without the workcell computer")
-    r.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")
-    r.add_argument("--workcell-strategy", choices=STRATEGIES, default=DEFAULT_STRATEGY,
-                   help="workcell decision rule: the paper's search or the velocity-obstacle baseline")
-    r.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
-                   help="record every bus message (JSON, sim-time stamps) into an MCAP file")
-    r.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
-    r.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
-    r.add_argument("--cell", default="cell1", help="workcell name used in every key")
-    r.add_argument("--no-map", action="store_true", help="skip drawing map.png")
-    r.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
-    add_link_args(r)
+    add_run_args(sub.add_parser("run", help="run one scenario through world_sim, robot_agent(s) and workcell_server"))
     rp = sub.add_parser("replay", help="redraw map.png from an MCAP recording alone")
     rp.add_argument("recording", type=Path, help="FILE.mcap written by run/sweep --record")
     rp.add_argument("--out", type=Path, required=True, help="output folder for map.png and trajectory.csv")
     add_sweep_parser(sub)
     add_report_parser(sub)
     return p
-
-
-def spec_from_args(args: argparse.Namespace, scenario_arg: str) -> RunSpec:
-    """The run ``deploy run`` flags ask for."""
-    return RunSpec(scenario_arg=scenario_arg, planner=args.planner, workcell=not args.no_workcell,
-                   workcell_strategy=args.workcell_strategy, horizon=args.horizon, seed=args.seed, mode=args.mode,
-                   speed=args.speed, latency_ms=args.latency_ms, jitter_ms=args.jitter_ms, loss=args.loss,
-                   burst=args.burst, cell=args.cell)
 
 
 def cmd_run(args: argparse.Namespace) -> int:

@@ -9,7 +9,6 @@ line), and whether a run folder is already done.
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -17,8 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from cell.scenario import list_scenarios, load_scenario
+from deploy.children import run_parser
 from deploy.suites import is_suite, write_suite
+from deploy.summary import RunSummary
+from protocol.cli import child_argv
 from robot_agent.planners import PLANNERS
+from workcell_server.strategy import DEFAULT_STRATEGY
 
 STRATEGY_OF = {"workcell": "paper", "vo": "vo"}  # variant suffix -> workcell --strategy
 
@@ -70,15 +73,13 @@ class Job:
                 "agent_planner": self.variant.agent, "workcell_strategy": self.variant.strategy}
 
     def argv(self, out: Path, record: str | None, maps: bool) -> list[str]:
-        argv = [sys.executable, "-m", "deploy", "run", self.scenario_arg, "--planner", self.variant.agent,
-                "--seed", str(self.seed), "--out", str(out), "-q",
-                "--latency-ms", repr(self.latency_ms or 0.0), "--loss", repr(self.loss or 0.0)]
-        argv += ["--no-workcell"] if self.variant.strategy is None else ["--workcell-strategy", self.variant.strategy]
-        if not maps:
-            argv.append("--no-map")
-        if record:
-            argv += ["--record", str(out / record)]
-        return argv
+        """``python -m deploy run ...`` for this job, built with the run parser itself."""
+        strategy = self.variant.strategy
+        flags = child_argv(run_parser(), scenario=self.scenario_arg, planner=self.variant.agent, seed=self.seed,
+                           out=out, quiet=True, latency_ms=self.latency_ms or 0.0, loss=self.loss or 0.0,
+                           no_workcell=strategy is None, workcell_strategy=strategy or DEFAULT_STRATEGY,
+                           no_map=not maps, record=out / record if record else None)
+        return [sys.executable, "-m", "deploy", "run", *flags]
 
 
 def parse_floats(text: str, what: str) -> list[float]:
@@ -121,11 +122,12 @@ def plan_jobs(targets: Sequence[tuple[str, str, float]], variants: Sequence[Vari
 
 
 def run_state(run_dir: Path, retry_failed: bool = False) -> str:
-    """``"done"`` (skip), or ``"todo"`` for a missing, interrupted (or, when asked, failed) run."""
+    """``"done"`` (skip), or ``"todo"`` for a missing, unreadable, interrupted (or, when asked,
+    failed) run."""
     try:
-        s = json.loads((run_dir / "summary.json").read_text())
-    except (OSError, json.JSONDecodeError):
+        s = RunSummary.read(run_dir / "summary.json")
+    except (OSError, ValueError):
         return "todo"
-    if s.get("failure") == "interrupted" or (retry_failed and s.get("outcome") == "failed"):
+    if s.failure == "interrupted" or (retry_failed and s.outcome == "failed"):
         return "todo"
     return "done"

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from deploy.summary import RunSummary
+
 PARAM_COLUMNS = ("run_id", "variant", "scenario", "seed", "latency_ms", "loss", "link_used",
                  "agent_planner", "workcell_strategy")
 DERIVED_COLUMNS = ("reached", "collided", "n_collisions")
@@ -42,17 +44,17 @@ def collect_rows(out: Path) -> list[dict[str, Any]]:
     for run_dir in sorted((out / "runs").glob("*")):
         try:
             params = json.loads((run_dir / "params.json").read_text())
-            summary = json.loads((run_dir / "summary.json").read_text())
-        except (OSError, json.JSONDecodeError):
+            summary = RunSummary.read(run_dir / "summary.json")
+        except (OSError, ValueError):  # json.JSONDecodeError and pydantic's ValidationError are ValueErrors
             continue
-        if summary.get("failure") == "interrupted":
+        if summary.failure == "interrupted":
             continue
         row = dict(params)
-        for k, v in flatten(summary).items():
+        for k, v in flatten(summary.model_dump()).items():
             row.setdefault(k, v)  # the sweep's parameters win over the summary's echo of them
-        row["reached"] = summary.get("outcome") == "reached"
-        row["collided"] = summary.get("outcome") == "collision"
-        row["n_collisions"] = len(summary.get("collisions") or [])
+        row["reached"] = summary.outcome == "reached"
+        row["collided"] = summary.outcome == "collision"
+        row["n_collisions"] = len(summary.collisions)
         rows.append(row)
     return rows
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from deploy.jobs import Job
 from deploy.procs import die_with_parent
+from deploy.summary import RunSummary
 
 RUN_TIMEOUT_BASE_S = 60.0  # [s] wall allowance of one run on top of ...
 RUN_TIMEOUT_PER_SIM_S = 2.0  # ... this many wall seconds per second of scenario duration
@@ -88,11 +89,12 @@ class JobRunner:
 def _outcome(job: Job, out: Path, failure: str) -> str:
     """The outcome in ``out/summary.json``; without one, write a failed stub (``failure`` + the log's tail)."""
     try:
-        return json.loads((out / "summary.json").read_text())["outcome"]
-    except (OSError, json.JSONDecodeError, KeyError):
+        return RunSummary.read(out / "summary.json").outcome
+    except (OSError, ValueError):
         tail = (out / "deploy.log").read_text(errors="replace").splitlines()[-10:]
-        stub = {**job.params(), "outcome": "failed", "failure": failure + "\n" + "\n".join(tail)}
-        (out / "summary.json").write_text(json.dumps(stub, indent=2))
+        RunSummary(scenario=job.scenario, seed=job.seed, planner=job.variant.agent,
+                   workcell=job.variant.strategy is not None, workcell_strategy=job.variant.strategy,
+                   outcome="failed", failure=failure + "\n" + "\n".join(tail)).write(out / "summary.json")
         return "failed"
 
 

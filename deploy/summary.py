@@ -28,7 +28,8 @@ Outcome = str  # reached | collision | timeout | running | failed
 
 
 class _Record(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # Infinity as in json.dumps: a clearance in an empty world is inf and must read back.
+    model_config = ConfigDict(frozen=True, extra="forbid", ser_json_inf_nan="constants")
 
 
 class Collision(_Record):

@@ -146,6 +146,9 @@ class WorkcellNode:
                 prev = self._robots.get(rid)
                 if prev is None or rep.t_sim >= prev.t_sim:
                     self._robots[rid] = rep
+        # the Tick's robot order, not arrival order: the same run plans the same way every time
+        order = {rid: i for i, rid in enumerate(tick.robots)}
+        self._robots = dict(sorted(self._robots.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
         for rep in self._robots.values():
             age = max(0.0, t - rep.t_sim)
             self.age_sum_s += age

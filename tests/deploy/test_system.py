@@ -152,3 +152,33 @@ def test_inprocess_runner_matches_the_processes(procs, tmp_path) -> None:
     r = run_inprocess(load_scenario("table1"), planner="direct", latency_ms=100, loss=0.2, seed=3)
     write_trajectory_csv(r.world.trajectory_rows(), tmp_path / "inproc.csv")
     assert (tmp_path / "inproc.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+
+
+WALL_FIELDS = ("wall_time_s", "sim_wall_time_s", "ready_s")
+
+
+def _comparable(summary: dict) -> dict:
+    """summary.json without wall times and pids."""
+    s = {k: v for k, v in summary.items() if k not in WALL_FIELDS}
+    s["processes"] = sorted((p["name"], p["exit_code"]) for p in s["processes"])
+    return s
+
+
+@pytest.mark.parametrize("name", ["table1", "two_robots"])
+def test_inprocess_and_processes_write_the_same_summary(procs, tmp_path, name) -> None:
+    """One bus driver, one summary builder: the same run in process and through the processes
+    gives the same summary.json apart from wall times and pids."""
+    from cell.scenario import load_scenario
+    from deploy.children import RunSpec
+    from deploy.inprocess import run_spec
+
+    out = tmp_path / "p"
+    code, text = run_deploy(procs, name, "--latency-ms", "100", "--loss", "0.2", "--seed", "3", "--no-map",
+                            "--out", str(out))
+    assert code in (0, 3, 4), text
+    spec = RunSpec(scenario_arg=name, latency_ms=100.0, loss=0.2, seed=3)
+    run_spec(spec, load_scenario(name), out=tmp_path / "i")
+    a, b = summary(out), summary(tmp_path / "i")
+    assert _comparable(a) == _comparable(b)
+    assert a["ticks"] > 100 and a["interventions"] > 0  # a real run with advice over the link
+    assert (tmp_path / "i" / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
