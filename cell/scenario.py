@@ -23,6 +23,8 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from protocol.errors import first_error
+
 __all__ = [
     "ObstacleSpec",
     "RobotSpec",
@@ -182,39 +184,6 @@ class _ScenarioFile(_Base):
 # --------------------------------------------------------------------------- errors
 
 
-def _loc_path(loc: tuple[Any, ...]) -> str:
-    """``('robots', 0, 'max_speed')`` -> ``robots[0].max_speed``."""
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += f".{part}" if out else str(part)
-    return out or "<root>"
-
-
-def _message(err: dict[str, Any]) -> str:
-    kind, ctx = err["type"], err.get("ctx", {})
-    bounds = {"greater_than": "gt", "greater_than_equal": "ge", "less_than": "lt"}
-    bounds["less_than_equal"] = "le"
-    ops = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
-    if kind in bounds:
-        key = bounds[kind]
-        limit = ctx[key]
-        if isinstance(limit, float) and limit.is_integer():
-            limit = int(limit)
-        return f"must be {ops[key]} {limit}"
-    if kind == "missing":
-        return "required field is missing"
-    if kind == "extra_forbidden":
-        return "unknown field"
-    if kind == "finite_number":
-        return "must be a finite number"
-    if kind == "too_short":
-        return f"needs at least {ctx.get('min_length')} items"
-    return str(err["msg"]).removeprefix("Value error, ")
-
-
 def _fail(source: str, path: str, what: str) -> ScenarioError:
     return ScenarioError(f"{source}: {path}: {what}")
 
@@ -291,10 +260,8 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     try:
         f = _ScenarioFile.model_validate(data)
     except ValidationError as exc:
-        errs = exc.errors()
-        first = errs[0]
-        more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
-        raise _fail(source, _loc_path(first["loc"]), _message(first) + more) from None
+        path, problem = first_error(exc)
+        raise _fail(source, path or "<root>", problem) from None
     _check(f, source)
     s = f.sonar
     sonar = SonarSpec(

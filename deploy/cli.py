@@ -20,13 +20,14 @@ from pathlib import Path
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
-from deploy.plot import draw_map, read_trajectory
+from deploy.plot import draw_map
 from deploy.replay import replay
 from deploy.report import add_report_parser, cmd_report
 from deploy.summary import ProcessReports, build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
 from protocol.cli import EXIT_FAILED, EXIT_USAGE
 from protocol.session import install_stop_signals
+from world_sim.recorder import read_trajectory
 
 log = logging.getLogger("deploy")
 

@@ -3,11 +3,11 @@ time marks every 2 s, the obstacles' paths, start and goal, where subgoals were 
 obstacle caused each intervention, and the collision point if any.
 
     draw_map(load_scenario("table1"), read_trajectory("runs/t1/trajectory.csv"), "runs/t1/map.png")
+    # read_trajectory: world_sim.recorder
 """
 
 from __future__ import annotations
 
-import csv
 import math
 from collections import defaultdict
 from collections.abc import Sequence
@@ -23,12 +23,6 @@ from cell.scenario import Scenario  # noqa: E402
 
 TIME_MARK_S = 2.0  # [s] spacing of the time marks on the paths
 ROBOT_COLORS = ("k", "tab:blue", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
-
-
-def read_trajectory(path: str | Path) -> list[dict[str, str]]:
-    """Rows of a trajectory.csv as dicts of strings."""
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def _f(text: str) -> float:

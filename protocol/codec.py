@@ -14,6 +14,7 @@ from typing import Annotated
 import msgpack
 from pydantic import Field, TypeAdapter, ValidationError
 
+from protocol.errors import first_error
 from protocol.messages import SCHEMA_VERSION, Message
 
 MAX_MESSAGE_BYTES = 64 * 1024  # larger payloads are refused before unpacking
@@ -56,9 +57,7 @@ def decode(data: bytes | bytearray | memoryview) -> Message:
         return _ADAPTER.validate_python(obj)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = tuple(err.get("loc", ()))
         if err.get("type") == "union_tag_invalid":
             raise ProtocolError("type", f"unknown message type {obj.get('type')!r}") from None
-        if loc and loc[0] == obj.get("type"):
-            loc = loc[1:]
-        raise ProtocolError(".".join(str(p) for p in loc), err.get("msg", "invalid")) from None
+        loc = tuple(err.get("loc", ()))
+        raise ProtocolError(*first_error(exc, skip=1 if loc and loc[0] == obj.get("type") else 0)) from None

@@ -18,6 +18,8 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from protocol.errors import first_error
+
 __all__ = [
     "ConfigError",
     "PlannerConfig",
@@ -186,13 +188,6 @@ def _check_len(field: str, seq: list, n: int, against: str) -> None:
         raise ValueError(f"{field}: must have {n} entries (one per {against}), got {len(seq)}")
 
 
-def _loc(loc: tuple[int | str, ...]) -> str:
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out
-
-
 def parse_config(data: object, source: str = "planner.yaml") -> PlannerConfig:
     """Validate a parsed YAML mapping into a :class:`PlannerConfig`.
 
@@ -206,12 +201,8 @@ def parse_config(data: object, source: str = "planner.yaml") -> PlannerConfig:
     try:
         return PlannerConfig.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        where = _loc(tuple(err["loc"]))
-        ctx_error = err.get("ctx", {}).get("error")
-        msg = str(ctx_error) if ctx_error is not None else err["msg"]
-        text = f"{source}: {where}: {msg}" if where else f"{source}: {msg}"
-        raise ConfigError(text) from exc
+        where, msg = first_error(exc)
+        raise ConfigError(f"{source}: {where}: {msg}" if where else f"{source}: {msg}") from exc
 
 
 def default_config_path() -> Path:

@@ -15,6 +15,8 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from protocol.errors import first_error
+
 DEFAULT_CONFIG_PATH = Path(__file__).with_name("data") / "workcell.yaml"
 
 
@@ -74,8 +76,5 @@ def load_workcell_config(path: str | Path | None = None) -> WorkcellConfig:
     try:
         return WorkcellConfig.model_validate(raw)
     except ValidationError as exc:
-        problems = "; ".join(
-            f"field '{'.'.join(str(part) for part in err['loc']) or '<root>'}': {err['msg']}"
-            for err in exc.errors()
-        )
-        raise WorkcellConfigError(f"{path}: {problems}") from exc
+        where, problem = first_error(exc)
+        raise WorkcellConfigError(f"{path}: {where or '<root>'}: {problem}") from exc

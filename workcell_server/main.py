@@ -15,6 +15,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
+from protocol.errors import first_error
 from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
     add_transport_args,
@@ -70,9 +71,9 @@ def build_node(args: argparse.Namespace) -> WorkcellNode:
     try:
         vo_config = VOConfig.model_validate(vo_updates)
     except ValidationError as exc:
-        err = exc.errors()[0]
-        flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[str(err["loc"][0])]
-        raise ValueError(f"{flag}: {err['msg']}") from None
+        where, problem = first_error(exc)
+        flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[where]
+        raise ValueError(f"{flag}: {problem}") from None
     node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
     return WorkcellNode(node_conf, None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config))
 

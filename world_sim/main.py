@@ -31,7 +31,8 @@ from protocol.session import (
     setup_logging,
 )
 from world_sim.node import WorldNode, WorldNodeConfig
-from world_sim.world import World, write_trajectory_csv
+from world_sim.recorder import write_trajectory_csv
+from world_sim.world import World
 
 log = logging.getLogger("world_sim")
 OUTCOME_EXIT = {"reached": EXIT_REACHED, "collision": EXIT_COLLISION, "timeout": EXIT_TIMEOUT}

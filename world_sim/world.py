@@ -11,9 +11,7 @@ Example:
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -23,26 +21,21 @@ from cell.geometry import point_segment_distances, unicycle_step
 from cell.motion import obstacle_state
 from cell.scenario import Scenario
 from world_sim.kinematics import clip_command
+from world_sim.recorder import TrajectoryRecorder
 from world_sim.sonar import add_noise, cast_ring
 
 __all__ = [
     "CONTACT_TOL_M",
-    "TRAJECTORY_COLUMNS",
     "Command",
     "Event",
     "ObstacleTruth",
     "RobotTruth",
     "World",
-    "write_trajectory_csv",
 ]
 
 CONTACT_TOL_M = 1e-9  # [m] boundaries closer than this count as touching (a collision)
 TIME_TOL_S = 1e-9  # [s] slack when comparing tick * dt with the duration
 WALL_ID = "wall"
-TRAJECTORY_COLUMNS = (
-    "tick", "t", "kind", "id", "x", "y", "theta", "v", "omega", "cmd_v", "cmd_omega",
-    "subgoal_x", "subgoal_y", "clearance", "status",
-)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -117,7 +110,7 @@ class World:
         self._last_cmd = [Command(0.0, 0.0)] * n
         self._cmd: list[Command | None] = [None] * n  # command received this tick
         self._events: list[Event] = []
-        self._rows: list[dict] = []
+        self._recorder = TrajectoryRecorder()
         self._path_m = np.zeros(n)
         self._min_clear = np.full(n, np.inf)
         self._subgoal_ticks = [0] * n
@@ -215,25 +208,11 @@ class World:
         tick, t = self.tick, self.t
         for i, r in enumerate(self._robots):
             cmd = self._cmd[i]
-            sub = cmd.subgoal if cmd is not None else None
-            self._rows.append({
-                "tick": tick, "t": t, "kind": "robot", "id": r.id,
-                "x": self._pose[i, 0], "y": self._pose[i, 1], "theta": self._pose[i, 2],
-                "v": self._v[i], "omega": self._omega[i],
-                "cmd_v": "" if cmd is None else cmd.v_mps,
-                "cmd_omega": "" if cmd is None else cmd.omega_radps,
-                "subgoal_x": "" if sub is None else sub[0],
-                "subgoal_y": "" if sub is None else sub[1],
-                "clearance": self._clear[i][0], "status": self._status[i],
-            })  # fmt: skip
+            command = None if cmd is None else (cmd.v_mps, cmd.omega_radps, cmd.subgoal)
+            self._recorder.robot(tick, t, r.id, self._pose[i], self._v[i], self._omega[i], command,
+                                 self._clear[i][0], self._status[i])
         for j, o in enumerate(self.scenario.obstacles):
-            x, y, vx, vy = self._obs[j, :4]
-            self._rows.append({
-                "tick": tick, "t": t, "kind": "obstacle", "id": o.id, "x": x, "y": y,
-                "theta": math.atan2(vy, vx), "v": math.hypot(vx, vy), "omega": 0.0,
-                "cmd_v": "", "cmd_omega": "", "subgoal_x": "", "subgoal_y": "",
-                "clearance": "", "status": "",
-            })  # fmt: skip
+            self._recorder.obstacle(tick, t, o.id, *self._obs[j, :4])
 
     def _event(self, kind: str, i: int, other: str | None) -> Event:
         ev = Event(self.t, kind, self._robots[i].id, other, *map(float, self._pose[i, :2]))
@@ -311,7 +290,7 @@ class World:
 
     def trajectory_rows(self) -> list[dict]:
         """One row per tick per robot and per obstacle (tick 0 and after every step)."""
-        return list(self._rows)
+        return list(self._recorder.rows)
 
     @property
     def events(self) -> list[Event]:
@@ -349,22 +328,3 @@ class World:
             outcome = "timeout"
         return {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
 
-
-def _fmt(value: object) -> str:
-    if isinstance(value, bool) or value is None:
-        return "" if value is None else str(value)
-    if isinstance(value, int | np.integer):
-        return str(int(value))
-    if isinstance(value, float | np.floating):
-        return "%.6f" % float(value)  # noqa: UP031 - fixed format is the point
-    return str(value)
-
-
-def write_trajectory_csv(rows: list[dict], path: str | os.PathLike) -> None:
-    """Write trajectory rows with :data:`TRAJECTORY_COLUMNS`; floats as ``%.6f`` so the same
-    rows always give a byte-identical file."""
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(TRAJECTORY_COLUMNS)
-        for row in rows:
-            writer.writerow([_fmt(row.get(c, "")) for c in TRAJECTORY_COLUMNS])

@@ -143,7 +143,7 @@ def test_inprocess_runner_matches_the_processes(procs, tmp_path) -> None:
     """deploy.inprocess wires the same node objects without Zenoh: same trajectory, byte for byte."""
     from cell.scenario import load_scenario
     from deploy.inprocess import run_inprocess
-    from world_sim.world import write_trajectory_csv
+    from world_sim.recorder import write_trajectory_csv
 
     out = tmp_path / "p"
     code, text = run_deploy(procs, "table1", "--planner", "direct", "--latency-ms", "100", "--loss", "0.2",

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from cell.scenario import load_scenario, scenario_from_dict, scenario_to_yaml_dict
-from world_sim.world import CONTACT_TOL_M, Command, World, write_trajectory_csv
+from world_sim.recorder import write_trajectory_csv
+from world_sim.world import CONTACT_TOL_M, Command, World
 
 
 def _scenario(**changes):
