@@ -167,7 +167,7 @@ class NodeHost:
             self._next_timer = self.clock() + IDLE_WAKEUP_S
             with self.lock:
                 wake = self.node.next_wakeup()
-        deadline = min(self._next_timer, wake) if wake is not None else self._next_timer
+        deadline = wake if wake is not None else self._next_timer
         if self._heartbeat_s is not None:
             deadline = min(deadline, self._next_beat)
         return deadline
