@@ -17,7 +17,8 @@ import time
 import numpy as np
 
 from workcell_server.config import load_workcell_config
-from workcell_server.planner import MoverView, RobotView, WorkcellPlanner
+from workcell_server.planner import WorkcellPlanner
+from workcell_server.views import MoverView, RobotView
 
 DT_S = 0.1  # [s]
 SIZES = ((1, 4), (10, 50), (50, 200))
@@ -32,9 +33,10 @@ def make_views(n_robots: int, n_movers: int, seed: int) -> tuple[list, list]:
         x, y = rng.uniform(0, side_m, size=2)
         th = rng.uniform(-math.pi, math.pi)
         robots.append(
-            RobotView(f"r{k}", 0.0, x, y, th, rng.uniform(0.1, 0.3), rng.uniform(-0.3, 0.3),
-                      (x + 5 * math.cos(th), y + 5 * math.sin(th)), 0.3, math.radians(100),
-                      0.5, 0.25)
+            RobotView(id=f"r{k}", t_s=0.0, x=x, y=y, theta=th, v=rng.uniform(0.1, 0.3),
+                      omega=rng.uniform(-0.3, 0.3), goal=(x + 5 * math.cos(th), y + 5 * math.sin(th)),
+                      max_speed_mps=0.3, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5,
+                      radius_m=0.25)
         )
     movers = []
     for k in range(n_movers):
@@ -44,7 +46,8 @@ def make_views(n_robots: int, n_movers: int, seed: int) -> tuple[list, list]:
         x, y = host.x + dist * math.cos(bearing), host.y + dist * math.sin(bearing)
         head = bearing + math.pi + rng.normal(0.0, 0.4)  # roughly towards the host robot
         s = rng.uniform(0.1, 0.4)
-        movers.append(MoverView(f"m{k}", 0.0, x, y, s * math.cos(head), s * math.sin(head), 0.25))
+        movers.append(MoverView(id=f"m{k}", t_s=0.0, x=x, y=y, vx=s * math.cos(head), vy=s * math.sin(head),
+                                radius_m=0.25))
     return robots, movers
 
 

@@ -24,7 +24,7 @@ from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
 from protocol.messages import Message, ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
 from workcell_server.collision_index import collision_index
-from workcell_server.planner import MoverView, RobotView
+from workcell_server.views import MoverView, RobotView
 
 log = logging.getLogger(__name__)
 EPISODE_GAP_S = 1.0  # [s] subgoals closer than this in time belong to one intervention episode

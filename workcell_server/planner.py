@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -29,63 +28,7 @@ from workcell_server.search import (
     search_controls,
 )
 from workcell_server.subgoal import virtual_subgoal
-
-
-@dataclass(frozen=True)
-class RobotView:
-    """A robot as last reported, stamped with sim time t_s [s]."""
-
-    id: str
-    t_s: float  # [s] time of the report
-    x: float  # [m]
-    y: float  # [m]
-    theta: float  # [rad] CCW from +x
-    v: float  # [m/s] forward speed
-    omega: float  # [rad/s] turn rate
-    goal: tuple[float, float]  # [m]
-    max_speed_mps: float
-    max_turn_rate_radps: float
-    max_accel_mps2: float | None  # None: speed may change over the full range in one period
-    radius_m: float
-
-
-@dataclass(frozen=True)
-class MoverView:
-    """A moving obstacle with known constant velocity, stamped with sim time t_s [s]."""
-
-    id: str
-    t_s: float  # [s]
-    x: float  # [m]
-    y: float  # [m]
-    vx: float  # [m/s]
-    vy: float  # [m/s]
-    radius_m: float
-
-
-@dataclass(frozen=True)
-class Decision:
-    """The workcell computer's advice for one robot at t_effect_s.
-
-    v_mps / omega_radps are the chosen control when triggered, else the robot's extrapolated
-    current control (cost 0.0, no subgoal). ``fallback`` marks a triggered search where no
-    candidate raised C_i (the max C_i(t+1) candidate was taken). ``data_age_s`` is
-    t_effect_s - t_s of the robot's own report; ``mover_age_s`` the same for every mover.
-    """
-
-    robot_id: str
-    triggered: bool
-    target_id: str | None  # mover i with the smallest C (None if nothing approaches)
-    c_now: dict[str, float]  # [s] C_j(t) for every mover j after extrapolation, inf allowed
-    c_next: dict[str, float]  # [s] C_j(t+1) under the chosen control (empty if not triggered)
-    v_mps: float
-    omega_radps: float
-    cost: float
-    subgoal: tuple[float, float] | None  # [m]
-    advised_speed_mps: float | None
-    valid_until_s: float | None  # [s] sim time after which the subgoal is stale
-    fallback: bool = False
-    data_age_s: float = 0.0  # [s]
-    mover_age_s: dict[str, float] | None = None  # [s] per mover id (movers and other robots)
+from workcell_server.views import Decision, MoverView, RobotView
 
 
 class WorkcellPlanner:

@@ -1,7 +1,7 @@
 """Velocity-obstacle baseline of the workcell computer: same inputs, same output, another rule.
 
 A drop-in for :class:`workcell_server.planner.WorkcellPlanner` (``decide`` returns the same
-:class:`~workcell_server.planner.Decision` records, so the node, the link and the agent are
+:class:`~workcell_server.views.Decision` records, so the node, the link and the agent are
 unchanged). Every report and track is extrapolated to the time the advice takes effect, as in
 the paper's planner. Then, per robot:
 
@@ -34,9 +34,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from cell.geometry import arc_pose
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
-from workcell_server.planner import Decision, MoverView, RobotView
 from workcell_server.search import candidate_controls
 from workcell_server.subgoal import virtual_subgoal
+from workcell_server.views import Decision, MoverView, RobotView
 
 SPEED_EPS_MPS2 = 1e-12  # [m^2/s^2] |v_rel|^2 below this: no relative motion, never collides
 GOAL_EPS_M = 1e-6  # [m] closer than this to the goal: no preferred direction

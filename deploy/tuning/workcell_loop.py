@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 from cell.scenario import Scenario
 from workcell_server.config import WorkcellConfig
-from workcell_server.planner import Decision, MoverView, RobotView, WorkcellPlanner
+from workcell_server.planner import WorkcellPlanner
+from workcell_server.views import Decision, MoverView, RobotView
 from world_sim.world import Command, World
 
 STAMP_TOL_S = 1e-9  # [s] slack when picking the truth snapshot that is delay_s old
@@ -65,14 +66,18 @@ def _views(world: World, scenario: Scenario, stamp_s: float) -> tuple[list, list
     specs = {r.id: r for r in scenario.robots}
     robots = [
         RobotView(
-            s.id, stamp_s, s.x, s.y, s.theta, s.v, s.omega, specs[s.id].goal,
-            specs[s.id].max_speed_mps, specs[s.id].max_turn_rate_radps,
-            specs[s.id].max_accel_mps2, specs[s.id].radius_m,
-        )  # fmt: skip
+            id=s.id, t_s=stamp_s, x=s.x, y=s.y, theta=s.theta, v=s.v, omega=s.omega,
+            goal=specs[s.id].goal, max_speed_mps=specs[s.id].max_speed_mps,
+            max_turn_rate_radps=specs[s.id].max_turn_rate_radps,
+            max_accel_mps2=specs[s.id].max_accel_mps2, radius_m=specs[s.id].radius_m,
+        )
         for s in world.robot_states().values()
         if s.status == "running"
     ]
-    movers = [MoverView(o.id, stamp_s, o.x, o.y, o.vx, o.vy, o.radius) for o in world.obstacle_states()]
+    movers = [
+        MoverView(id=o.id, t_s=stamp_s, x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius_m=o.radius)
+        for o in world.obstacle_states()
+    ]
     return robots, movers
 
 

@@ -11,7 +11,7 @@ from cell.scenario import load_scenario
 from deploy.inprocess import run_inprocess
 from workcell_server.config import WorkcellConfig
 from workcell_server.main import main as workcell_main
-from workcell_server.planner import MoverView, RobotView
+from workcell_server.views import MoverView, RobotView
 from workcell_server.vo import (
     VOConfig,
     VOPlanner,

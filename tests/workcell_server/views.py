@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from workcell_server.planner import MoverView, RobotView
+from workcell_server.views import MoverView, RobotView
 
 
 def robot(
@@ -20,8 +20,9 @@ def robot(
     wmax: float = math.radians(100.0),
     amax: float | None = 0.5,
 ) -> RobotView:
-    return RobotView(rid, t_s, x, y, theta, v, omega, goal, vmax, wmax, amax, 0.25)
+    return RobotView(id=rid, t_s=t_s, x=x, y=y, theta=theta, v=v, omega=omega, goal=goal, max_speed_mps=vmax,
+                     max_turn_rate_radps=wmax, max_accel_mps2=amax, radius_m=0.25)
 
 
 def mover(mid: str, x: float, y: float, vx: float, vy: float, t_s: float = 0.0) -> MoverView:
-    return MoverView(mid, t_s, x, y, vx, vy, 0.25)
+    return MoverView(id=mid, t_s=t_s, x=x, y=y, vx=vx, vy=vy, radius_m=0.25)
