@@ -1,10 +1,11 @@
 """Workcell computer planning core: collision-index trigger, control search, virtual subgoal.
 
 Each decide() call (1) extrapolates every robot (unicycle arc) and mover (constant velocity)
-from its own time stamp to the time the advice takes effect, (2) computes C_j(t) for every
-robot against all movers and all other robots, (3) for robots whose smallest approaching C_i
-is below C_t searches the reachable (speed x turn-rate) grid (workcell_server.search), and
-(4) turns the chosen control into a virtual subgoal and an advised speed. Pure numpy.
+from its own time stamp to the time the advice takes effect (workcell_server.predict), (2)
+computes C_j(t) for every robot against all movers and all other robots, (3) for robots whose
+smallest approaching C_i is below C_t searches the reachable (speed x turn-rate) grid
+(workcell_server.search), and (4) turns the chosen control into a virtual subgoal and an
+advised speed. Pure numpy.
 
     planner = WorkcellPlanner(load_workcell_config(), dt_s=0.1)
     decisions = planner.decide(robot_views, mover_views, t_effect_s=12.3)
@@ -14,21 +15,62 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from cell.geometry import arc_pose
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
+from workcell_server.predict import Prediction, predict_agents
 from workcell_server.search import (
     RobotArrays,
     SearchParams,
+    SearchResult,
     agent_tracks,
     candidate_controls,
     search_controls,
 )
 from workcell_server.subgoal import virtual_subgoal
 from workcell_server.views import Decision, MoverView, RobotView
+
+
+@dataclass(frozen=True)
+class Trigger:
+    """Collision indices of every robot against every agent at t_effect_s (R robots, A agents)."""
+
+    c_now: np.ndarray  # (R, A) [s] raw C_j(t); inf in the robot's own column
+    target: np.ndarray  # (R,) agent column of the smallest C
+    c_min: np.ndarray  # (R,) [s] that smallest C
+    triggered: np.ndarray  # (R,) bool: c_min < C_t
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The searched control of one triggered robot."""
+
+    v_mps: float  # [m/s]
+    omega_radps: float  # [rad/s]
+    cost: float
+    fallback: bool  # no candidate raised C_i; the max C_i(t+1) one was taken
+    subgoal: tuple[float, float]  # [m]
+    c_next: tuple[float, ...]  # [s] C_j(t+1) of every other agent, in agent order
+
+
+def collision_trigger(pred: Prediction, c_threshold_s: float) -> Trigger:
+    """C_j(t) of every robot against every other agent (movers and robots) and the trigger."""
+    self_idx = pred.robot_rows
+    rows = np.arange(self_idx.size)
+    r_x, r_y = pred.x[self_idx], pred.y[self_idx]
+    c_now = collision_index_xy(
+        pred.x[None, :] - r_x[:, None],
+        pred.y[None, :] - r_y[:, None],
+        pred.vx[self_idx][:, None] - pred.vx[None, :],
+        pred.vy[self_idx][:, None] - pred.vy[None, :],
+    )
+    c_now[rows, self_idx] = np.inf
+    target = c_now.argmin(axis=1)
+    c_min = c_now[rows, target]
+    return Trigger(c_now=c_now, target=target, c_min=c_min, triggered=c_min < c_threshold_s)
 
 
 class WorkcellPlanner:
@@ -63,142 +105,136 @@ class WorkcellPlanner:
         """One planning round; returns one Decision per robot, in input order."""
         if not robots:
             return []
-        cfg, n_rob, n_mov = self.config, len(robots), len(movers)
-        ids = [m.id for m in movers] + [r.id for r in robots]
-        if len(set(ids)) != len(ids):
-            raise ValueError("robot and mover ids must be unique across both sequences")
+        pred = predict_agents(robots, movers, t_effect_s)
+        trigger = collision_trigger(pred, self.config.c_threshold_s)
+        choices = self._choose(robots, pred, trigger)
+        return self._decisions(robots, pred, trigger, choices, t_effect_s)
 
-        # --- latency compensation: every report moved from its own stamp to t_effect_s
-        r_age = t_effect_s - np.array([r.t_s for r in robots], dtype=np.float64)
-        r_v = np.array([r.v for r in robots], dtype=np.float64)
-        r_w = np.array([r.omega for r in robots], dtype=np.float64)
-        r_x, r_y, r_th = arc_pose(
-            np.array([r.x for r in robots], dtype=np.float64),
-            np.array([r.y for r in robots], dtype=np.float64),
-            np.array([r.theta for r in robots], dtype=np.float64),
-            r_v,
-            r_w,
-            r_age,
-        )
-        m_arr = np.array([[m.t_s, m.x, m.y, m.vx, m.vy] for m in movers], dtype=np.float64)
-        m_arr = m_arr.reshape(n_mov, 5)
-        m_age = t_effect_s - m_arr[:, 0]
-        m_vx, m_vy = m_arr[:, 3], m_arr[:, 4]
-        m_x, m_y = m_arr[:, 1] + m_vx * m_age, m_arr[:, 2] + m_vy * m_age
-
-        # --- all agents: movers (straight unicycles) then robots
-        a_x = np.concatenate([m_x, r_x])
-        a_y = np.concatenate([m_y, r_y])
-        a_vx = np.concatenate([m_vx, r_v * np.cos(r_th)])
-        a_vy = np.concatenate([m_vy, r_v * np.sin(r_th)])
-        a_th = np.concatenate([np.arctan2(m_vy, m_vx), r_th])
-        a_v = np.concatenate([np.hypot(m_vx, m_vy), r_v])
-        a_w = np.concatenate([np.zeros(n_mov), r_w])
-        self_idx = n_mov + np.arange(n_rob)
-        rows = np.arange(n_rob)
-
-        c_now = collision_index_xy(
-            a_x[None, :] - r_x[:, None],
-            a_y[None, :] - r_y[:, None],
-            a_vx[self_idx][:, None] - a_vx[None, :],
-            a_vy[self_idx][:, None] - a_vy[None, :],
-        )
-        c_now[rows, self_idx] = np.inf
-        target = c_now.argmin(axis=1)
-        c_min = c_now[rows, target]
-        triggered = c_min < cfg.c_threshold_s
-
-        decisions_data = {}
-        trig = np.flatnonzero(triggered)
-        for k in np.flatnonzero(~triggered).tolist():
+    def _choose(
+        self, robots: Sequence[RobotView], pred: Prediction, trigger: Trigger
+    ) -> dict[int, Choice]:
+        """Search the triggered robots (by robot row) and keep the avoidance turn sides."""
+        for k in np.flatnonzero(~trigger.triggered).tolist():
             self._commit.pop(robots[k].id, None)
-        if trig.size:
-            side = np.zeros(trig.size)
-            if cfg.commit_side:
-                for n, k in enumerate(trig.tolist()):
-                    held = self._commit.get(robots[k].id)
-                    if held is not None and held[0] == ids[target[k]]:
-                        side[n] = held[1]
-            decisions_data = self._search(
-                robots, trig, r_x, r_y, r_th, r_v, a_x, a_y, a_th, a_v, a_w, c_now, target,
-                self_idx, t_effect_s, side,
-            )
-            for k, d in decisions_data.items():
-                rid, tid = robots[k].id, ids[target[k]]
-                held = self._commit.get(rid)
-                if (held is None or held[0] != tid) and abs(d["w"]) > 0.0:
-                    self._commit[rid] = (tid, 1 if d["w"] > 0.0 else -1)
+        trig = np.flatnonzero(trigger.triggered)
+        if not trig.size:
+            return {}
+        choices = self._search(robots, pred, trigger, self._held_sides(robots, pred, trigger))
+        for k, ch in choices.items():
+            rid, tid = robots[k].id, pred.ids[trigger.target[k]]
+            held = self._commit.get(rid)
+            if (held is None or held[0] != tid) and abs(ch.omega_radps) > 0.0:
+                self._commit[rid] = (tid, 1 if ch.omega_radps > 0.0 else -1)
+        return choices
 
-        ages = dict(zip(ids, np.concatenate([m_age, r_age]).tolist(), strict=True))
-        c_rows = c_now.tolist()
-        out = []
-        for k, robot in enumerate(robots):
-            others = ids[:n_mov] + ids[n_mov : n_mov + k] + ids[n_mov + k + 1 :]
-            row = c_rows[k]
-            c_dict = dict(zip(others, row[: n_mov + k] + row[n_mov + k + 1 :], strict=True))
-            mover_age = {j: ages[j] for j in others}
-            tgt = ids[target[k]] if math.isfinite(c_min[k]) else None
-            if k in decisions_data:
-                d = decisions_data[k]
-                out.append(
-                    Decision(
-                        robot.id, True, tgt, c_dict, dict(zip(others, d["c_next"], strict=True)),
-                        d["v"], d["w"], d["cost"], d["subgoal"], d["v"],
-                        t_effect_s + cfg.valid_for_s, d["fallback"], float(r_age[k]), mover_age,
-                    )
-                )
-            else:
-                out.append(
-                    Decision(
-                        robot.id, False, tgt, c_dict, {}, float(r_v[k]), float(r_w[k]), 0.0,
-                        None, None, None, False, float(r_age[k]), mover_age,
-                    )
-                )
-        return out
+    def _held_sides(
+        self, robots: Sequence[RobotView], pred: Prediction, trigger: Trigger
+    ) -> np.ndarray:
+        """(T,) turn side (+1 left, -1 right, 0 none) each triggered robot is committed to."""
+        trig = np.flatnonzero(trigger.triggered)
+        side = np.zeros(trig.size)
+        if self.config.commit_side:
+            for n, k in enumerate(trig.tolist()):
+                held = self._commit.get(robots[k].id)
+                if held is not None and held[0] == pred.ids[trigger.target[k]]:
+                    side[n] = held[1]
+        return side
 
     def _search(
-        self, robots, trig, r_x, r_y, r_th, r_v, a_x, a_y, a_th, a_v, a_w, c_now, target,
-        self_idx, t_effect_s, side,
-    ) -> dict[int, dict]:
-        """Run the vectorized search for the triggered robot rows ``trig``."""
+        self, robots: Sequence[RobotView], pred: Prediction, trigger: Trigger, side: np.ndarray
+    ) -> dict[int, Choice]:
+        """Run the vectorized search for the triggered robots; their choices by robot row."""
         cfg = self.config
+        trig = np.flatnonzero(trigger.triggered)
         sel = [robots[k] for k in trig]
+        me = pred.robot_rows[trig]  # agent rows of the searched robots
+        v_c, w_c = self._candidates(sel, pred.v[me])
+        tracks = agent_tracks(pred.x, pred.y, pred.theta, pred.v, pred.omega, self.dt_s, cfg.horizon)
+        res = search_controls(
+            RobotArrays(pred.x[me], pred.y[me], pred.theta[me], pred.v[me]),
+            v_c, w_c, tracks, trigger.c_now[trig], trigger.target[trig], me, self._params,
+            side if cfg.commit_side else None,
+        )
+        sub = self._subgoals(sel, pred, me, res)
+        out = {}
+        for n, k in enumerate(trig.tolist()):
+            row = res.c_next[n].tolist()
+            s = int(me[n])
+            out[k] = Choice(
+                v_mps=float(res.v_mps[n]),
+                omega_radps=float(res.omega_radps[n]),
+                cost=float(res.cost[n]),
+                fallback=bool(res.fallback[n]),
+                subgoal=(float(sub[n, 0]), float(sub[n, 1])),
+                c_next=tuple(row[:s] + row[s + 1 :]),
+            )
+        return out
+
+    def _candidates(
+        self, sel: Sequence[RobotView], v_mps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(T, K) candidate speeds [m/s] and turn rates [rad/s] of the searched robots."""
+        cfg = self.config
         vmax = np.array([r.max_speed_mps for r in sel], dtype=np.float64)
         wmax = np.array([r.max_turn_rate_radps for r in sel], dtype=np.float64)
         amax = np.array(
             [np.nan if r.max_accel_mps2 is None else r.max_accel_mps2 for r in sel],
             dtype=np.float64,
         )
-        v_c, w_c = candidate_controls(
-            r_v[trig], vmax, amax, wmax, self.dt_s, cfg.speed_grid_size, cfg.turn_grid_size
+        return candidate_controls(
+            v_mps, vmax, amax, wmax, self.dt_s, cfg.speed_grid_size, cfg.turn_grid_size
         )
-        tracks = agent_tracks(a_x, a_y, a_th, a_v, a_w, self.dt_s, cfg.horizon)
-        res = search_controls(
-            RobotArrays(r_x[trig], r_y[trig], r_th[trig], r_v[trig]),
-            v_c, w_c, tracks, c_now[trig], target[trig], self_idx[trig], self._params,
-            side if cfg.commit_side else None,
-        )
+
+    def _subgoals(
+        self, sel: Sequence[RobotView], pred: Prediction, me: np.ndarray, res: SearchResult
+    ) -> np.ndarray:
+        """(T, 2) virtual subgoals [m] of the chosen controls."""
+        cfg = self.config
         goals = np.array([r.goal for r in sel], dtype=np.float64).reshape(-1, 2)
-        sub = virtual_subgoal(
-            np.stack([r_x[trig], r_y[trig]], axis=1),
+        return virtual_subgoal(
+            np.stack([pred.x[me], pred.y[me]], axis=1),
             np.stack([res.x_next, res.y_next], axis=1),
             res.theta_next
             if cfg.subgoal_turn_lead_s is None
-            else r_th[trig] + res.omega_radps * cfg.subgoal_turn_lead_s,
+            else pred.theta[me] + res.omega_radps * cfg.subgoal_turn_lead_s,
             goals,
             cfg.subgoal_lookahead_m,
             along_heading=cfg.subgoal_direction == "heading",
         )
-        out = {}
-        for n, k in enumerate(trig.tolist()):
-            row = res.c_next[n].tolist()
-            s = int(self_idx[k])
-            out[k] = {
-                "v": float(res.v_mps[n]),
-                "w": float(res.omega_radps[n]),
-                "cost": float(res.cost[n]),
-                "fallback": bool(res.fallback[n]),
-                "subgoal": (float(sub[n, 0]), float(sub[n, 1])),
-                "c_next": row[:s] + row[s + 1 :],
-            }
+
+    def _decisions(
+        self,
+        robots: Sequence[RobotView],
+        pred: Prediction,
+        trigger: Trigger,
+        choices: dict[int, Choice],
+        t_effect_s: float,
+    ) -> list[Decision]:
+        """One Decision per robot: the choice when searched, else its extrapolated control."""
+        ids, n_mov = list(pred.ids), pred.n_movers
+        ages = dict(zip(ids, pred.age_s.tolist(), strict=True))
+        c_rows = trigger.c_now.tolist()
+        out = []
+        for k, robot in enumerate(robots):
+            others = ids[:n_mov] + ids[n_mov : n_mov + k] + ids[n_mov + k + 1 :]
+            row = c_rows[k]
+            c_now = dict(zip(others, row[: n_mov + k] + row[n_mov + k + 1 :], strict=True))
+            target_id = ids[trigger.target[k]] if math.isfinite(trigger.c_min[k]) else None
+            age_s, mover_age_s = float(pred.age_s[n_mov + k]), {j: ages[j] for j in others}
+            ch = choices.get(k)
+            if ch is None:
+                out.append(Decision(
+                    robot_id=robot.id, triggered=False, target_id=target_id, c_now=c_now, c_next={},
+                    v_mps=float(pred.v[n_mov + k]), omega_radps=float(pred.omega[n_mov + k]),
+                    cost=0.0, subgoal=None, advised_speed_mps=None, valid_until_s=None,
+                    fallback=False, data_age_s=age_s, mover_age_s=mover_age_s,
+                ))  # fmt: skip
+            else:
+                out.append(Decision(
+                    robot_id=robot.id, triggered=True, target_id=target_id, c_now=c_now,
+                    c_next=dict(zip(others, ch.c_next, strict=True)), v_mps=ch.v_mps,
+                    omega_radps=ch.omega_radps, cost=ch.cost, subgoal=ch.subgoal,
+                    advised_speed_mps=ch.v_mps, valid_until_s=t_effect_s + self.config.valid_for_s,
+                    fallback=ch.fallback, data_age_s=age_s, mover_age_s=mover_age_s,
+                ))  # fmt: skip
         return out
