@@ -27,6 +27,7 @@ vehicles follow their own paths and do not avoid the robot.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -34,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from cell.geometry import arc_pose
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
+from workcell_server.predict import Prediction, predict_agents
 from workcell_server.search import candidate_controls
 from workcell_server.subgoal import virtual_subgoal
 from workcell_server.views import Decision, MoverView, RobotView
@@ -109,6 +111,19 @@ def choose_velocity(cand_v: np.ndarray, v_pref: np.ndarray, p: np.ndarray, v_oth
     return int(np.where(first >= latest, dist, np.inf).argmin()), True, first
 
 
+@dataclass(frozen=True)
+class _Advice:
+    """The chosen control of one robot and where it leads after one period."""
+
+    v_mps: float  # [m/s]
+    omega_radps: float  # [rad/s]
+    cost: float  # minus the distance [m/s] of the chosen velocity from the preferred one
+    subgoal: tuple[float, float]  # [m]
+    fallback: bool  # no candidate was free
+    p_next: np.ndarray  # (2,) [m] position after one period
+    vel: np.ndarray  # (2,) [m/s] the chosen candidate velocity
+
+
 class VOPlanner:
     """Velocity-obstacle decision rule with the interface of ``WorkcellPlanner``."""
 
@@ -124,47 +139,51 @@ class VOPlanner:
         """One planning round; one Decision per robot, in input order."""
         if not robots:
             return []
-        ids = [m.id for m in movers] + [r.id for r in robots]
-        if len(set(ids)) != len(ids):
-            raise ValueError("robot and mover ids must be unique across both sequences")
-        r_age = np.array([t_effect_s - r.t_s for r in robots], dtype=np.float64)
-        r_v = np.array([r.v for r in robots], dtype=np.float64)
-        rx, ry, rth = arc_pose(np.array([r.x for r in robots], dtype=np.float64),
-                               np.array([r.y for r in robots], dtype=np.float64),
-                               np.array([r.theta for r in robots], dtype=np.float64),
-                               r_v, np.array([r.omega for r in robots], dtype=np.float64), r_age)
-        r_vel = np.stack([r_v * np.cos(rth), r_v * np.sin(rth)], axis=-1)
-        m_age = np.array([t_effect_s - m.t_s for m in movers], dtype=np.float64)
-        m_vel = np.array([[m.vx, m.vy] for m in movers], dtype=np.float64).reshape(-1, 2)
-        m_pos = np.array([[m.x, m.y] for m in movers], dtype=np.float64).reshape(-1, 2) + m_vel * m_age[:, None]
-        pos = np.concatenate([m_pos, np.stack([rx, ry], axis=-1).reshape(-1, 2)])  # all agents (A, 2)
-        vel = np.concatenate([m_vel, r_vel.reshape(-1, 2)])
-        rad = np.array([m.radius_m for m in movers] + [r.radius_m for r in robots], dtype=np.float64)
-        ages = dict(zip(ids, np.concatenate([m_age, r_age]).tolist(), strict=True))
-        n_mov = len(movers)
-        return [self._one(n_mov + k, robots[k], ids, pos, vel, rad, float(rth[k]), ages, t_effect_s)
+        pred = predict_agents(robots, movers, t_effect_s)
+        pos = np.stack([pred.x, pred.y], axis=-1)  # all agents (A, 2) [m]
+        vel = np.stack([pred.vx, pred.vy], axis=-1)  # (A, 2) [m/s]
+        ages = dict(zip(pred.ids, pred.age_s.tolist(), strict=True))
+        return [self._one(pred.n_movers + k, robots[k], pred, pos, vel, ages, t_effect_s)
                 for k in range(len(robots))]
 
-    def _one(self, me: int, robot: RobotView, ids: list[str], pos: np.ndarray, vel: np.ndarray,
-             rad: np.ndarray, theta: float, ages: dict[str, float], t_effect_s: float) -> Decision:
-        """The decision of the robot in agent row ``me`` (its position, velocity, radius)."""
-        cfg, vo = self.config, self.vo
-        others = [j for j in range(len(ids)) if j != me]
+    def _one(self, me: int, robot: RobotView, pred: Prediction, pos: np.ndarray, vel: np.ndarray,
+             ages: dict[str, float], t_effect_s: float) -> Decision:
+        """The decision of the robot in agent row ``me``: no advice while its preferred velocity
+        is outside every velocity obstacle, else the advice of :meth:`_advise`."""
+        vo = self.vo
+        others = [j for j in range(len(pred.ids)) if j != me]
+        other_ids = [pred.ids[j] for j in others]
         p = pos[others] - pos[me]
         v_o = vel[others]
-        radius = rad[others] + rad[me] + vo.margin_m
+        radius = pred.radius_m[others] + pred.radius_m[me] + vo.margin_m
         c_now_arr = collision_index_xy(p[:, 0], p[:, 1], vel[me, 0] - v_o[:, 0], vel[me, 1] - v_o[:, 1])
-        c_now = dict(zip([ids[j] for j in others], c_now_arr.tolist(), strict=True))
-        mover_age = {ids[j]: ages[ids[j]] for j in others}
+        c_now = dict(zip(other_ids, c_now_arr.tolist(), strict=True))
+        mover_age = {i: ages[i] for i in other_ids}
         to_goal = np.asarray(robot.goal, dtype=np.float64) - pos[me]
         dist = float(np.hypot(*to_goal))
         v_pref = robot.max_speed_mps * to_goal / dist if dist > GOAL_EPS_M else np.zeros(2)
         ttc_pref = time_to_contact(p, v_pref[None, :] - v_o, radius)
-        target = ids[others[int(ttc_pref.argmin())]] if others and np.isfinite(ttc_pref.min()) else None
-        age = ages[robot.id]
+        target = other_ids[int(ttc_pref.argmin())] if others and np.isfinite(ttc_pref.min()) else None
         if not others or ttc_pref.min() > vo.time_horizon_s:
-            return Decision(robot.id, False, target, c_now, {}, robot.v, robot.omega, 0.0,
-                            None, None, None, False, age, mover_age)
+            return Decision(robot_id=robot.id, triggered=False, target_id=target, c_now=c_now, c_next={},
+                            v_mps=robot.v, omega_radps=robot.omega, cost=0.0, subgoal=None,
+                            advised_speed_mps=None, valid_until_s=None, fallback=False,
+                            data_age_s=ages[robot.id], mover_age_s=mover_age)
+        nxt = self._advise(robot, pos[me], float(pred.theta[me]), v_pref, p, v_o, radius, to_goal)
+        p_next = pos[others] + v_o * self.dt_s - nxt.p_next
+        c_next_arr = collision_index_xy(p_next[:, 0], p_next[:, 1], nxt.vel[0] - v_o[:, 0],
+                                        nxt.vel[1] - v_o[:, 1])
+        return Decision(robot_id=robot.id, triggered=True, target_id=target, c_now=c_now,
+                        c_next=dict(zip(other_ids, c_next_arr.tolist(), strict=True)),
+                        v_mps=nxt.v_mps, omega_radps=nxt.omega_radps, cost=nxt.cost, subgoal=nxt.subgoal,
+                        advised_speed_mps=nxt.v_mps, valid_until_s=t_effect_s + self.config.valid_for_s,
+                        fallback=nxt.fallback, data_age_s=ages[robot.id], mover_age_s=mover_age)
+
+    def _advise(self, robot: RobotView, pos: np.ndarray, theta: float, v_pref: np.ndarray, p: np.ndarray,
+                v_o: np.ndarray, radius: np.ndarray, to_goal: np.ndarray) -> _Advice:
+        """The grid control of one robot (at ``pos`` [m], heading ``theta`` [rad]) closest to
+        ``v_pref`` outside the velocity obstacles of the others (``p``, ``v_o``, ``radius``)."""
+        cfg = self.config
         amax = np.nan if robot.max_accel_mps2 is None else robot.max_accel_mps2
         v_c, w_c = candidate_controls(np.array([robot.v]), np.array([robot.max_speed_mps]), np.array([amax]),
                                       np.array([robot.max_turn_rate_radps]), self.dt_s,
@@ -172,16 +191,12 @@ class VOPlanner:
         v_c, w_c = v_c[0], w_c[0]
         th_c = theta + w_c * self.dt_s
         cand = np.stack([v_c * np.cos(th_c), v_c * np.sin(th_c)], axis=-1)
-        best, fallback, _ = choose_velocity(cand, v_pref, p, v_o, radius, vo.time_horizon_s)
+        best, fallback, _ = choose_velocity(cand, v_pref, p, v_o, radius, self.vo.time_horizon_s)
         v, w = float(v_c[best]), float(w_c[best])
-        nx, ny, nth = arc_pose(pos[me, 0], pos[me, 1], theta, v, w, self.dt_s)
-        sub = virtual_subgoal(pos[me][None, :], np.array([[float(nx), float(ny)]]), np.array([float(nth)]),
-                              to_goal[None, :] + pos[me][None, :], cfg.subgoal_lookahead_m,
+        nx, ny, nth = arc_pose(pos[0], pos[1], theta, v, w, self.dt_s)
+        sub = virtual_subgoal(pos[None, :], np.array([[float(nx), float(ny)]]), np.array([float(nth)]),
+                              to_goal[None, :] + pos[None, :], cfg.subgoal_lookahead_m,
                               along_heading=cfg.subgoal_direction == "heading")[0]
-        p_next = pos[others] + v_o * self.dt_s - np.array([float(nx), float(ny)])
-        c_next_arr = collision_index_xy(p_next[:, 0], p_next[:, 1], cand[best, 0] - v_o[:, 0],
-                                        cand[best, 1] - v_o[:, 1])
-        return Decision(robot.id, True, target, c_now, dict(zip([ids[j] for j in others], c_next_arr.tolist(),
-                                                                  strict=True)),
-                        v, w, -float(np.hypot(*(cand[best] - v_pref))), (float(sub[0]), float(sub[1])), v,
-                        t_effect_s + cfg.valid_for_s, fallback, age, mover_age)
+        return _Advice(v_mps=v, omega_radps=w, cost=-float(np.hypot(*(cand[best] - v_pref))),
+                       subgoal=(float(sub[0]), float(sub[1])), fallback=fallback,
+                       p_next=np.array([float(nx), float(ny)]), vel=cand[best])
