@@ -179,6 +179,99 @@ def _relevant_columns(
     return cols, np.take_along_axis(rank, cols, axis=1) < 2
 
 
+def _candidate_poses(
+    robots: RobotArrays, v_c: np.ndarray, w_c: np.ndarray, params: SearchParams
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Robot poses (x [m], y [m], theta [rad]) per candidate and step 1..N, each (T, K, N)."""
+    t_steps = params.dt_s * np.arange(1, params.horizon + 1)
+    return arc_pose(
+        robots.x[:, None, None],
+        robots.y[:, None, None],
+        robots.theta[:, None, None],
+        v_c[..., None],
+        w_c[..., None],
+        t_steps[None, None, :],
+    )
+
+
+def _c_relevant(
+    rx: np.ndarray, ry: np.ndarray, rth: np.ndarray, v_c: np.ndarray, tracks: Tracks,
+    cols: np.ndarray, params: SearchParams,
+) -> np.ndarray:
+    """C of every candidate against the relevant mover columns ``cols`` (T, Mr) -> (T, K, Mr),
+    reduced over the steps and clipped to [C_FLOOR_S, c_cap_s]."""
+    rvx = v_c[..., None] * np.cos(rth)
+    rvy = v_c[..., None] * np.sin(rth)
+    # (T, 1, Mr, N) mover tracks against (T, K, 1, N) robot tracks -> (T, K, Mr, N)
+    c_new = collision_index_xy(
+        tracks.x[cols][:, None] - rx[:, :, None],
+        tracks.y[cols][:, None] - ry[:, :, None],
+        rvx[:, :, None] - tracks.vx[cols][:, None],
+        rvy[:, :, None] - tracks.vy[cols][:, None],
+    )
+    return np.clip(_reduce(c_new, params.reduce_min), C_FLOOR_S, params.c_cap_s)
+
+
+def _valid_and_kept(
+    ci_new: np.ndarray, ci_old: np.ndarray, v_c: np.ndarray, w_c: np.ndarray, v_now: np.ndarray,
+    side: np.ndarray | None, params: SearchParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(T, K) masks: candidates raising C_i (on the committed side while any does), and those
+    among them within ``speed_change_tol_mps`` of the least speed change."""
+    valid = ci_new > ci_old
+    if side is not None:
+        same = (side[:, None] == 0) | (w_c * side[:, None] >= 0.0)
+        on_side = valid & same
+        valid = np.where(on_side.any(axis=1, keepdims=True), on_side, valid)
+    d_v = np.abs(v_c - v_now[:, None])
+    min_dv = np.where(valid, d_v, np.inf).min(axis=1, keepdims=True)
+    return valid, valid & (d_v <= min_dv + params.speed_change_tol_mps + DV_EPS_MPS)
+
+
+def _paper_cost(
+    c_new: np.ndarray, c_old: np.ndarray, col_ok: np.ndarray, params: SearchParams
+) -> np.ndarray:
+    """(T, K) cost (C_i' - C_i)/C_i + sum over other threats below C_t of (C_j' - C_j)/C_j.
+
+    c_new: (T, K, Mr) and c_old: (T, Mr) clipped indices, target in column 0; col_ok: (T, Mr).
+    """
+    ci_new, ci_old = c_new[..., 0], c_old[:, :1]
+    others = col_ok.copy()
+    others[:, 0] = False
+    threat = others[:, None, :] & (c_new < params.c_threshold_s)
+    rel = (c_new - c_old[:, None, :]) / c_old[:, None, :]
+    return (ci_new - ci_old) / ci_old + np.where(threat, rel, 0.0).sum(axis=2)
+
+
+def _tie_break(
+    score: np.ndarray, poses: tuple[np.ndarray, np.ndarray, np.ndarray], v_c: np.ndarray,
+    tracks: Tracks, c_now: np.ndarray, target: np.ndarray, self_idx: np.ndarray,
+    params: SearchParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Among the (near-)equal best ``score`` (T, K), e.g. the mirror turns of a head-on meeting,
+    the larger summed relative rise of C over all other movers, thresholded or not.
+
+    Returns:
+        (T,) chosen candidate columns and (T, A) raw C_j(t+1) under them.
+    """
+    rx, ry, rth = poses
+    rows = np.arange(score.shape[0])
+    top = np.argsort(-score, axis=1, kind="stable")[:, :TIE_CANDIDATES]  # (T, n)
+    top_score = np.take_along_axis(score, top, axis=1)
+    tied = top_score >= top_score[:, :1] - COST_TIE_EPS
+    c_top = _c_against_all(
+        rx[rows[:, None], top], ry[rows[:, None], top], rth[rows[:, None], top],
+        v_c[rows[:, None], top], tracks, params.reduce_min,
+    )  # (T, n, A)
+    c_top[rows, :, self_idx] = np.inf
+    old_all = np.clip(c_now, C_FLOOR_S, params.c_cap_s)
+    rise = (np.clip(c_top, C_FLOOR_S, params.c_cap_s) - old_all[:, None, :]) / old_all[:, None, :]
+    rise[rows, :, self_idx] = 0.0
+    rise[rows, :, target] = 0.0
+    pick = np.where(tied, rise.sum(axis=2), -np.inf).argmax(axis=1)
+    return top[rows, pick], c_top[rows, pick]
+
+
 def search_controls(
     robots: RobotArrays,
     v_c: np.ndarray,
@@ -207,80 +300,26 @@ def search_controls(
         side: (T,) turn side the robot is committed to (+1 left, -1 right, 0 none): valid
             candidates turning the other way are dropped while any valid one is left.
     """
-    t_rows = v_c.shape[0]
-    rows = np.arange(t_rows)
-    t_steps = params.dt_s * np.arange(1, params.horizon + 1)
-    # robot poses per candidate and step, (T, K, N)
-    rx, ry, rth = arc_pose(
-        robots.x[:, None, None],
-        robots.y[:, None, None],
-        robots.theta[:, None, None],
-        v_c[..., None],
-        w_c[..., None],
-        t_steps[None, None, :],
-    )
-    rvx = v_c[..., None] * np.cos(rth)
-    rvy = v_c[..., None] * np.sin(rth)
-
+    rows = np.arange(v_c.shape[0])
+    rx, ry, rth = _candidate_poses(robots, v_c, w_c, params)
     cols, col_ok = _relevant_columns(
         robots, v_c.max(axis=1), tracks, c_now, target, self_idx, params
     )
-    # (T, 1, Mr, N) mover tracks against (T, K, 1, N) robot tracks -> (T, K, Mr, N)
-    c_new = collision_index_xy(
-        tracks.x[cols][:, None] - rx[:, :, None],
-        tracks.y[cols][:, None] - ry[:, :, None],
-        rvx[:, :, None] - tracks.vx[cols][:, None],
-        rvy[:, :, None] - tracks.vy[cols][:, None],
-    )
-    c_new = np.clip(_reduce(c_new, params.reduce_min), C_FLOOR_S, params.c_cap_s)  # (T, K, Mr)
+    c_new = _c_relevant(rx, ry, rth, v_c, tracks, cols, params)  # (T, K, Mr)
     c_old = np.clip(np.take_along_axis(c_now, cols, axis=1), C_FLOOR_S, params.c_cap_s)  # (T, Mr)
-
-    ci_new, ci_old = c_new[..., 0], c_old[:, :1]
-    valid = ci_new > ci_old
-    if side is not None:
-        same = (side[:, None] == 0) | (w_c * side[:, None] >= 0.0)
-        on_side = valid & same
-        valid = np.where(on_side.any(axis=1, keepdims=True), on_side, valid)
-    d_v = np.abs(v_c - robots.v[:, None])
-    min_dv = np.where(valid, d_v, np.inf).min(axis=1, keepdims=True)
-    keep = valid & (d_v <= min_dv + params.speed_change_tol_mps + DV_EPS_MPS)
-
-    others = col_ok.copy()
-    others[:, 0] = False
-    threat = others[:, None, :] & (c_new < params.c_threshold_s)
-    rel = (c_new - c_old[:, None, :]) / c_old[:, None, :]
-    cost = (ci_new - ci_old) / ci_old + np.where(threat, rel, 0.0).sum(axis=2)
-
+    valid, keep = _valid_and_kept(c_new[..., 0], c_old[:, :1], v_c, w_c, robots.v, side, params)
+    cost = _paper_cost(c_new, c_old, col_ok, params)
     fallback = ~valid.any(axis=1)
-    score = np.where(fallback[:, None], ci_new, np.where(keep, cost, -np.inf))
-    # tie-break among (near-)equal best scores, e.g. the mirror turns of a head-on meeting:
-    # the larger summed relative rise of C over all other movers, thresholded or not
-    top = np.argsort(-score, axis=1, kind="stable")[:, :TIE_CANDIDATES]  # (T, n)
-    top_score = np.take_along_axis(score, top, axis=1)
-    tied = top_score >= top_score[:, :1] - COST_TIE_EPS
-    c_top = _c_against_all(
-        rx[rows[:, None], top], ry[rows[:, None], top], rth[rows[:, None], top],
-        v_c[rows[:, None], top], tracks, params.reduce_min,
-    )  # (T, n, A)
-    c_top[rows, :, self_idx] = np.inf
-    old_all = np.clip(c_now, C_FLOOR_S, params.c_cap_s)
-    rise = (np.clip(c_top, C_FLOOR_S, params.c_cap_s) - old_all[:, None, :]) / old_all[:, None, :]
-    rise[rows, :, self_idx] = 0.0
-    rise[rows, :, target] = 0.0
-    pick = np.where(tied, rise.sum(axis=2), -np.inf).argmax(axis=1)
-    best = top[rows, pick]
-    c_next = c_top[rows, pick]
-
-    v_best, w_best = v_c[rows, best], w_c[rows, best]
-    bx, by, bth = rx[rows, best], ry[rows, best], rth[rows, best]  # (T, N)
+    score = np.where(fallback[:, None], c_new[..., 0], np.where(keep, cost, -np.inf))
+    best, c_next = _tie_break(score, (rx, ry, rth), v_c, tracks, c_now, target, self_idx, params)
     return SearchResult(
         index=best,
-        v_mps=v_best,
-        omega_radps=w_best,
+        v_mps=v_c[rows, best],
+        omega_radps=w_c[rows, best],
         cost=cost[rows, best],
         fallback=fallback,
         c_next=c_next,
-        x_next=bx[:, 0],
-        y_next=by[:, 0],
-        theta_next=bth[:, 0],
+        x_next=rx[rows, best][:, 0],
+        y_next=ry[rows, best][:, 0],
+        theta_next=rth[rows, best][:, 0],
     )
