@@ -20,7 +20,7 @@ from typing import Any
 from deploy.plot import draw_map
 from deploy.record import Recording, read_recording
 from protocol.messages import ObstacleTrack, RobotState, Subgoal, VelocityCommand
-from workcell_server.node import EPISODE_GAP_S
+from workcell_server.episodes import EpisodeGrouper
 
 TRAJECTORY_FIELDS = ("tick", "t", "kind", "id", "x", "y", "theta", "v", "subgoal_x", "subgoal_y", "status")
 
@@ -49,23 +49,13 @@ def trajectory_from_recording(rec: Recording) -> list[dict[str, Any]]:
 
 
 def episodes_from_recording(rec: Recording) -> list[dict[str, Any]]:
-    """Intervention episodes as the workcell groups them: per robot, subgoals less than
-    EPISODE_GAP_S apart form one episode (start, end, subgoals per obstacle)."""
+    """Intervention episodes grouped by the workcell's EpisodeGrouper (start, end, subgoals per
+    obstacle), in the JSON form of workcell.json without ``c_s``."""
     subgoals = sorted((m for _, m in rec.messages if isinstance(m, Subgoal)), key=lambda m: (m.t_sim, m.seq))
-    open_ep: dict[str, dict[str, Any]] = {}
-    out = []
+    grouper = EpisodeGrouper()
     for sg in subgoals:
-        ep = open_ep.get(sg.robot_id)
-        if ep is None or sg.t_sim - ep["t_end_s"] > EPISODE_GAP_S:
-            ep = {"t_s": sg.t_sim, "t_end_s": sg.t_sim, "robot_id": sg.robot_id, "obstacle_id": sg.target_id,
-                  "obstacles": {}, "subgoals": 0}
-            out.append(ep)
-            open_ep[sg.robot_id] = ep
-        ep["t_end_s"] = sg.t_sim
-        ep["subgoals"] += 1
-        if sg.target_id:
-            ep["obstacles"][sg.target_id] = ep["obstacles"].get(sg.target_id, 0) + 1
-    return out
+        grouper.add(sg.t_sim, sg.robot_id, sg.target_id)
+    return [ep.as_dict(with_c=False) for ep in grouper.episodes]
 
 
 def collisions_from_rows(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

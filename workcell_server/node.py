@@ -24,10 +24,10 @@ from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
 from protocol.messages import Message, ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
 from workcell_server.collision_index import collision_index
+from workcell_server.episodes import EpisodeGrouper
 from workcell_server.views import MoverView, RobotView
 
 log = logging.getLogger(__name__)
-EPISODE_GAP_S = 1.0  # [s] subgoals closer than this in time belong to one intervention episode
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
 
 
@@ -67,9 +67,8 @@ class WorkcellNode:
         self.min_index: dict[str, MinIndex] = {}
         self.interventions: dict[str, int] = {}  # robot id -> subgoals sent
         self.caused_by: dict[str, int] = {}  # obstacle id -> subgoals sent against it
-        self.events: list[dict[str, Any]] = []  # one per intervention episode start
+        self.episodes = EpisodeGrouper()  # intervention episodes of the subgoals sent
         self._triggered: dict[str, bool] = {}
-        self._open_episode: dict[str, dict[str, Any]] = {}
         self.ticks = 0
         self.age_sum_s = 0.0
         self.age_max_s = 0.0
@@ -206,19 +205,11 @@ class WorkcellNode:
         return out
 
     def _record_episode(self, t: float, robot_id: str, target: str | None, c: float | None) -> None:
-        """Group subgoals into episodes: a gap of more than EPISODE_GAP_S starts a new one."""
-        ep = self._open_episode.get(robot_id)
-        if ep is None or t - ep["t_end_s"] > EPISODE_GAP_S:
+        """Count one subgoal in its intervention episode; log when it opens a new one."""
+        ep = self.episodes.add(t, robot_id, target, c)
+        if ep.subgoals == 1:
             log.info("t=%.1f s: guiding %s around %s (C=%.2f s)", t, robot_id, target,
                      c if c is not None else math.inf)
-            ep = {"t_s": t, "t_end_s": t, "robot_id": robot_id, "obstacle_id": target,
-                  "c_s": _finite(c), "obstacles": {}, "subgoals": 0}
-            self.events.append(ep)
-            self._open_episode[robot_id] = ep
-        ep["t_end_s"] = t
-        ep["subgoals"] += 1
-        if target:
-            ep["obstacles"][target] = ep["obstacles"].get(target, 0) + 1
 
     def _monitor(self, t: float, robots: list[RobotView], movers: list[MoverView]) -> None:
         """Collision indices only (no coordination): C for every robot against every mover/robot."""
@@ -253,7 +244,7 @@ class WorkcellNode:
                                     for oid, m in sorted(self.min_index.items())},
             "subgoals_sent": dict(self.interventions),
             "subgoals_by_obstacle": dict(self.caused_by),
-            "intervention_episodes": self.events,
+            "intervention_episodes": [ep.as_dict() for ep in self.episodes.episodes],
         }
 
 
