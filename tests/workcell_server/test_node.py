@@ -98,3 +98,16 @@ def test_tick_done_counts_the_subgoals_sent() -> None:
     out = feed(n, 0, robot_y=3.0, obs_y=4.5)
     assert out[-1][1].subgoals == {"amr1": 1}
     assert next(m for _, m in out if isinstance(m, Subgoal)).tick == 0
+
+
+def test_subgoals_of_consecutive_ticks_form_one_logged_episode(caplog) -> None:
+    n = make(planner=True)
+    with caplog.at_level("INFO", logger="workcell_server.node"):
+        for k in range(3):
+            feed(n, k, robot_y=3.0, obs_y=4.5)
+    (ep,) = n.stats()["intervention_episodes"]
+    assert list(ep) == ["t_s", "t_end_s", "robot_id", "obstacle_id", "c_s", "obstacles", "subgoals"]
+    assert (ep["t_s"], ep["t_end_s"], ep["robot_id"], ep["obstacle_id"]) == (0.0, 0.2, "amr1", "obs1")
+    assert ep["subgoals"] == 3 and ep["obstacles"] == {"obs1": 3} and ep["c_s"] > 0.0
+    assert [r.getMessage() for r in caplog.records if "guiding" in r.getMessage()] == [
+        f"t=0.0 s: guiding amr1 around obs1 (C={ep['c_s']:.2f} s)"]

@@ -11,12 +11,11 @@ from cell.geometry import arc_pose
 from tests.workcell_server.views import mover, robot
 from workcell_server.collision_index import collision_index
 from workcell_server.config import WorkcellConfig
-from workcell_server.planner import WorkcellPlanner
+from workcell_server.planner import Choice, WorkcellPlanner, collision_trigger
+from workcell_server.predict import predict_agents
+from workcell_server.search import RobotArrays, agent_tracks, candidate_controls, search_controls
 
 DT_S = 0.1
-
-
-
 
 
 def test_not_triggered_above_threshold(config: WorkcellConfig) -> None:
@@ -145,3 +144,47 @@ def test_delayed_report_is_extrapolated(config: WorkcellConfig) -> None:
 def test_duplicate_ids_rejected(config: WorkcellConfig) -> None:
     with pytest.raises(ValueError, match="unique"):
         WorkcellPlanner(config, DT_S).decide([robot("x")], [mover("x", 0, 1, 0, 0)], 0.0)
+
+
+def test_trigger_indices_by_hand() -> None:
+    # robot at the origin heading +y at 0.3 m/s; m1 head-on 3 m ahead (C = 9 / 1.5 = 6 s),
+    # m2 receding behind (inf); the robot's own column is inf
+    pred = predict_agents([robot()], [mover("m1", 0.0, 3.0, 0, -0.2), mover("m2", 0.0, -2.0, 0, -0.5)], 0.0)
+    trig = collision_trigger(pred, c_threshold_s=8.5)
+    assert trig.c_now.shape == (1, 3)
+    assert math.isclose(trig.c_now[0, 0], 6.0) and np.isinf(trig.c_now[0, 1:]).all()
+    assert trig.target.tolist() == [0] and trig.triggered.tolist() == [True]
+    assert not collision_trigger(pred, c_threshold_s=5.0).triggered[0]
+
+
+def test_search_returns_typed_choices_matching_the_decision(config: WorkcellConfig) -> None:
+    robots = [robot("r1"), robot("r2", x=5.0)]  # only r1 has a mover ahead
+    movers = [mover("o", 0.0, 3.0, 0.0, -0.2)]
+    planner = WorkcellPlanner(config, DT_S)
+    pred = predict_agents(robots, movers, 0.0)
+    choices = planner._choose(robots, pred, collision_trigger(pred, config.c_threshold_s))
+    assert list(choices) == [0]
+    ch = choices[0]
+    assert isinstance(ch, Choice) and isinstance(ch.fallback, bool)
+    assert len(ch.c_next) == 2 and len(ch.subgoal) == 2  # mover o and robot r2
+    d1, d2 = WorkcellPlanner(config, DT_S).decide(robots, movers, 0.0)
+    assert (d1.v_mps, d1.omega_radps, d1.cost, d1.fallback, d1.subgoal) == (
+        ch.v_mps, ch.omega_radps, ch.cost, ch.fallback, ch.subgoal)
+    assert d1.c_next == dict(zip(["o", "r2"], ch.c_next, strict=True))
+    assert not d2.triggered and d2.c_next == {} and d2.subgoal is None
+
+
+def test_search_result_shapes() -> None:
+    cfg = WorkcellConfig(c_threshold_s=8.5)
+    pred = predict_agents([robot("r1"), robot("r2", x=0.5, y=6.0, theta=-math.pi / 2)], [mover("o", 0, 3, 0, -0.2)], 0.0)
+    trig = collision_trigger(pred, cfg.c_threshold_s)
+    me = pred.robot_rows
+    v_c, w_c = candidate_controls(pred.v[me], np.full(2, 0.3), np.full(2, 0.5), np.full(2, 1.7), DT_S, 5, 7)
+    tracks = agent_tracks(pred.x, pred.y, pred.theta, pred.v, pred.omega, DT_S, cfg.horizon)
+    params = WorkcellPlanner(cfg, DT_S)._params
+    res = search_controls(RobotArrays(pred.x[me], pred.y[me], pred.theta[me], pred.v[me]), v_c, w_c, tracks,
+                          trig.c_now, trig.target, me, params)
+    assert v_c.shape == (2, 35) and res.c_next.shape == (2, 3)
+    for f in (res.index, res.v_mps, res.omega_radps, res.cost, res.fallback, res.x_next, res.y_next, res.theta_next):
+        assert f.shape == (2,)
+    assert np.array_equal(res.v_mps, v_c[[0, 1], res.index]) and res.fallback.dtype == bool
