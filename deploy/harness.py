@@ -13,6 +13,7 @@ message into an MCAP file (deploy.record).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import queue
@@ -26,16 +27,17 @@ from typing import Any
 import zenoh
 
 from cell.scenario import Scenario
-from deploy.children import RunSpec, child_plan
+from deploy.children import ChildSpec, RunSpec, child_plan
 from deploy.procs import ProcessGroup
 from deploy.record import BusRecorder
 from protocol import keys
-from protocol.cli import EXIT_FAILED
+from protocol.cli import EXIT_COLLISION, EXIT_FAILED, EXIT_REACHED, EXIT_TIMEOUT
 from protocol.keys import parse_key
 
 log = logging.getLogger("deploy")
 READY_TIMEOUT_S = 60.0  # [s] children must be up by then
 FINISH_GRACE_S = 10.0  # [s] a child that ended cleanly must see the world end within this
+EXIT_GRACE_S = 5.0  # [s] after the world's end, before the others are stopped
 POLL_S = 0.05  # [s] how often child exit codes are checked while waiting on events
 
 
@@ -86,6 +88,90 @@ def open_hub() -> tuple[zenoh.Session, str]:
     raise RuntimeError(f"could not open the Zenoh hub on a free loopback port: {last}")
 
 
+class _Watch:
+    """Readiness and health of a run's children while it goes on."""
+
+    def __init__(self, plan: list[ChildSpec], group: ProcessGroup, t0: float, quiet: bool) -> None:
+        self.names = {(c.identity.role, c.identity.node_id): c.name for c in plan}
+        self.group, self.t0, self.quiet = group, t0, quiet
+        self.world = group.children[0]
+        self.up: set[tuple[str, str]] = set()
+        self.ready_s: float | None = None
+        self._clean_exit_at: float | None = None
+
+    def alive(self, role: str, entity: str, present: bool) -> None:
+        who = (role, entity)
+        if who not in self.names:
+            return
+        if present:
+            self.up.add(who)
+            if self.ready_s is None and len(self.up) == len(self.names):
+                self.ready_s = time.monotonic() - self.t0
+                if not self.quiet:
+                    log.info("all %d processes ready after %.2f s", len(self.names), self.ready_s)
+        elif self.names[who] != "world_sim" and self.world.popen.poll() is None:
+            self.up.discard(who)
+
+    def verdict(self) -> tuple[int, str | None] | None:
+        """(exit code, failure) once the run is over, else None."""
+        world = self.world
+        if world.popen.poll() is not None:
+            code = world.popen.returncode
+            if code in (EXIT_REACHED, EXIT_COLLISION, EXIT_TIMEOUT):
+                return code, None
+            return EXIT_FAILED, f"world_sim exited with code {code}:\n{world.tail()}"
+        # a child that ended cleanly saw the final tick; the world is about to exit too
+        ended = [c for c in self.group.exited() if c is not world]
+        dead = [c for c in ended if c.popen.returncode != 0]
+        if ended and not dead:
+            self._clean_exit_at = self._clean_exit_at or time.monotonic()
+            if time.monotonic() - self._clean_exit_at > FINISH_GRACE_S:
+                dead = ended
+        if dead:
+            c = dead[0]
+            return EXIT_FAILED, f"{c.name} (pid {c.pid}) died with exit code {c.popen.returncode}:\n{c.tail()}"
+        if self.ready_s is None and time.monotonic() - self.t0 > READY_TIMEOUT_S:
+            missing = [self.names[w] for w in self.names if w not in self.up]
+            return EXIT_FAILED, f"not ready after {READY_TIMEOUT_S:.0f} s: {', '.join(missing)}"
+        return None
+
+
+def _watch_liveliness(hub: zenoh.Session, cell: str, events: queue.SimpleQueue) -> zenoh.Subscriber:
+    def on_alive(sample: zenoh.Sample) -> None:
+        try:
+            pk = parse_key(str(sample.key_expr))
+        except ValueError:
+            return
+        events.put((pk.role, pk.entity, sample.kind == zenoh.SampleKind.PUT))
+
+    return hub.liveliness().declare_subscriber(keys.alive_pattern(cell), on_alive, history=True)
+
+
+def _supervise(opts: RunOptions, endpoint: str, events: queue.SimpleQueue, stop: threading.Event,
+               t0: float) -> tuple[int, str | None, list[dict[str, Any]], float | None]:
+    """Start every child, wait for the end, stop every child: (exit code, failure, processes, ready_s)."""
+    with ProcessGroup(opts.out / "logs") as group:
+        plan = child_plan(opts.spec, opts.scenario, endpoint, opts.out)
+        for c in plan:
+            group.start(c.name, c.module, c.argv)
+        watch = _Watch(plan, group, t0, opts.quiet)
+        verdict: tuple[int, str | None] | None = None
+        while verdict is None:
+            if stop.is_set():
+                verdict = EXIT_FAILED, "interrupted"
+                break
+            with contextlib.suppress(queue.Empty):
+                watch.alive(*events.get(timeout=POLL_S))
+            verdict = watch.verdict()
+        others = [c for c in group.children if c is not watch.world]
+        if verdict[1] is None:  # the world ended the run: the others saw its final tick and are exiting
+            group.wait(others, EXIT_GRACE_S)
+        group.stop(others)
+        group.stop([watch.world])
+        processes = [{"name": c.name, "pid": c.pid, "exit_code": c.popen.returncode} for c in group.children]
+    return verdict[0], verdict[1], processes, watch.ready_s
+
+
 def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     """Run one scenario through all processes; never leaves a child behind."""
     stop = stop or threading.Event()
@@ -93,79 +179,17 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     t0 = time.monotonic()
     events: queue.SimpleQueue[tuple[str, str, bool]] = queue.SimpleQueue()
     hub, endpoint = open_hub()
-    failure: str | None = None
-    ready_s: float | None = None
-    exit_code = EXIT_FAILED
     recorder: BusRecorder | None = None
     recording: dict[str, Any] | None = None
     try:
         if opts.record is not None:  # subscribed before any child starts: nothing is missed
             recorder = BusRecorder(opts.record, opts.scenario, opts.record_metadata)
             recorder.attach(hub, opts.spec.cell)
-        def on_alive(sample: zenoh.Sample) -> None:
-            try:
-                pk = parse_key(str(sample.key_expr))
-            except ValueError:
-                return
-            events.put((pk.role, pk.entity, sample.kind == zenoh.SampleKind.PUT))
-
-        alive_sub = hub.liveliness().declare_subscriber(keys.alive_pattern(opts.spec.cell), on_alive, history=True)
-        with ProcessGroup(opts.out / "logs") as group:
-            plan = child_plan(opts.spec, opts.scenario, endpoint, opts.out)
-            names = {(c.identity.role, c.identity.node_id): c.name for c in plan}
-            for c in plan:
-                group.start(c.name, c.module, c.argv)
-            world = group.children[0]
-            up: set[tuple[str, str]] = set()
-            clean_exit_at: float | None = None
-            while True:
-                if stop.is_set():
-                    failure = "interrupted"
-                    break
-                try:
-                    role, entity, present = events.get(timeout=POLL_S)
-                    who = (role, entity)
-                    if who in names:
-                        if present:
-                            up.add(who)
-                            if ready_s is None and len(up) == len(names):
-                                ready_s = time.monotonic() - t0
-                                if not opts.quiet:
-                                    log.info("all %d processes ready after %.2f s", len(names), ready_s)
-                        elif who in up and names[who] != "world_sim" and world.popen.poll() is None:
-                            up.discard(who)
-                except queue.Empty:
-                    pass
-                if world.popen.poll() is not None:
-                    code = world.popen.returncode
-                    if code in (0, 3, 4):
-                        exit_code = code
-                    else:
-                        failure = f"world_sim exited with code {code}:\n{world.tail()}"
-                    break
-                # a child that ended cleanly saw the final tick; the world is about to exit too
-                ended = [c for c in group.exited() if c is not world]
-                dead = [c for c in ended if c.popen.returncode != 0]
-                if ended and not dead:
-                    clean_exit_at = clean_exit_at or time.monotonic()
-                    if time.monotonic() - clean_exit_at > FINISH_GRACE_S:
-                        dead = ended
-                if dead:
-                    c = dead[0]
-                    failure = f"{c.name} (pid {c.pid}) died with exit code {c.popen.returncode}:\n{c.tail()}"
-                    break
-                if ready_s is None and time.monotonic() - t0 > READY_TIMEOUT_S:
-                    missing = [names[w] for w in names if w not in up]
-                    failure = f"not ready after {READY_TIMEOUT_S:.0f} s: {', '.join(missing)}"
-                    break
-            group.stop([c for c in group.children if c is not world])
-            group.stop([world])
-            processes = [{"name": c.name, "pid": c.pid, "exit_code": c.popen.returncode} for c in group.children]
+        alive_sub = _watch_liveliness(hub, opts.spec.cell, events)
+        exit_code, failure, processes, ready_s = _supervise(opts, endpoint, events, stop, t0)
         alive_sub.undeclare()
     finally:
         if recorder is not None:
             recording = recorder.close()
         hub.close()
-    if failure is not None:
-        exit_code = EXIT_FAILED
     return RunResult(exit_code, failure, processes, time.monotonic() - t0, ready_s, recording)

@@ -74,6 +74,13 @@ class ProcessGroup:
     def exited(self) -> list[Child]:
         return [c for c in self.children if c.popen.poll() is not None]
 
+    def wait(self, children: list[Child], timeout_s: float) -> None:
+        """Give ``children`` up to ``timeout_s`` to exit by themselves."""
+        deadline = time.monotonic() + timeout_s
+        for c in children:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                c.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+
     def stop(self, children: list[Child], grace_s: float = TERM_GRACE_S) -> None:
         alive = [c for c in children if c.popen.poll() is None]
         for c in alive:
