@@ -12,7 +12,6 @@ The scenario comes from the recording's attachment.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import Any
@@ -21,8 +20,7 @@ from deploy.plot import draw_map
 from deploy.record import Recording, read_recording
 from protocol.messages import ObstacleTrack, RobotState, Subgoal, VelocityCommand
 from workcell_server.episodes import EpisodeGrouper
-
-TRAJECTORY_FIELDS = ("tick", "t", "kind", "id", "x", "y", "theta", "v", "subgoal_x", "subgoal_y", "status")
+from world_sim.recorder import write_trajectory_csv
 
 
 def trajectory_from_recording(rec: Recording) -> list[dict[str, Any]]:
@@ -78,10 +76,7 @@ def replay(path: str | Path, out: str | Path) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = trajectory_from_recording(rec)
-    with open(out / "trajectory.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=TRAJECTORY_FIELDS, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
+    write_trajectory_csv(rows, out / "trajectory.csv")  # the run's columns; what a recording lacks is empty
     return draw_map(rec.scenario, rows, out / "map.png", collisions=collisions_from_rows(rows),
                     episodes=episodes_from_recording(rec),
                     title=f"{rec.scenario.name}: location map replayed from {Path(path).name}")

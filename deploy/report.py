@@ -1,5 +1,5 @@
 """The Markdown report of a sweep, from its results.csv: success, collisions, time ratio and
-clearance per planner x latency x loss, the plots embedded (drawn again by deploy.plots), and the
+clearance per planner x latency x loss, the plots embedded (drawn again by deploy.sweep_plots), and the
 variants compared pairwise on the same scenarios and seeds (exact McNemar test on the runs where
 exactly one of the two collided, deploy.stats), saying plainly where one does better or worse.
 
@@ -15,7 +15,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from deploy.plots import PLOTS, write_plots
 from deploy.results import Run, read_results
 from deploy.stats import (
     NO_LINK,
@@ -30,6 +29,7 @@ from deploy.stats import (
     variant_order,
     wilson,
 )
+from deploy.sweep_plots import PLOTS, write_plots
 from protocol.cli import EXIT_USAGE
 
 ALPHA = 0.05  # significance level of the paired comparisons

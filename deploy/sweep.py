@@ -8,7 +8,7 @@ the link carries nothing and they run once per scenario and seed, with empty lat
 ``fuzzy+workcell`` is the paper (the workcell's collision-index search); ``fuzzy+vo`` has the
 velocity-obstacle baseline in the workcell. ``direct+workcell`` and ``direct+vo`` work too.
 At the end all runs in DIR go into ``DIR/results.csv`` (parameters and every summary.json field,
-flattened with dots; deploy.results) and the plots are drawn (deploy.plots). The plan is made
+flattened with dots; deploy.results) and the plots are drawn (deploy.sweep_plots). The plan is made
 by deploy.jobs and each run started and watched by deploy.runner.
 
     python -m deploy sweep table1 --latency-ms 0,100,200,400,800 --loss 0,0.1,0.3 --seeds 3 --jobs 2 --out runs/t1
@@ -18,7 +18,6 @@ by deploy.jobs and each run started and watched by deploy.runner.
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import signal
 import sys
@@ -43,9 +42,9 @@ from deploy.jobs import (
 )
 from deploy.results import collect_rows, write_results
 from deploy.runner import JobRunner
+from deploy.sweep_plots import write_plots
 from protocol.cli import EXIT_USAGE
 
-log = logging.getLogger("deploy")
 MAX_JOBS = 8
 
 
@@ -74,7 +73,6 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
     outcomes, interrupted = _run_all(JobRunner(out / "runs", record, maps), todo, jobs, bar)
     rows = collect_rows(out)
     results = write_results(rows, out / "results.csv")
-    from deploy.plots import write_plots  # matplotlib only once the runs are done
 
     plots = write_plots(rows, out)
     return SweepResult(len(planned), len(planned) - len(todo), outcomes, results, plots, interrupted)

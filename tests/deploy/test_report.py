@@ -7,7 +7,6 @@ import csv
 import pytest
 
 from deploy.cli import main as deploy_main
-from deploy.plots import PLOTS, write_plots
 from deploy.report import write_report
 from deploy.results import (
     DERIVED_COLUMNS,
@@ -18,6 +17,7 @@ from deploy.results import (
     write_results,
 )
 from deploy.stats import Z95, link_key, mcnemar_p, mean_ci_half, paired, quantile, rate_pct, wilson
+from deploy.sweep_plots import PLOTS, write_plots
 
 
 def row(variant: str, scenario: str, outcome: str, latency: float | None = None, loss: float | None = None,
