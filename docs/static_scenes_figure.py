@@ -3,7 +3,7 @@
     .venv/bin/python docs/static_scenes_figure.py [--seed 0] [--out docs/static-scenes.png]
 
 One row per kind (U trap, door, zig-zag, post room), five scenes each, from the generator in
-``tests/robot_agent/static_scenes.py``; run in process with ``robot_agent.closed_loop``.
+``tests/robot_agent/static_scenes.py``; run in process with ``deploy.tuning.onboard_loop``.
 """
 
 from __future__ import annotations

@@ -42,7 +42,7 @@ class _Frozen(BaseModel):
 
 
 class TrainConfig(_Frozen):
-    """SOM training schedule (used by ``robot_agent.train_som``)."""
+    """SOM training schedule (used by ``deploy.tuning.train_som``)."""
 
     samples: Annotated[int, Field(ge=10)]
     holdout_fraction: Annotated[float, Field(gt=0.0, lt=1.0)]

@@ -1,6 +1,6 @@
 """Train the Kohonen map on readings from random local scenes and write the weights file.
 
-Readings come from :mod:`robot_agent.scenes` cast with the simulator's sonar model
+Readings come from :mod:`deploy.tuning.sonar_scenes` cast with the simulator's sonar model
 (``world_sim.sonar.cast_ring`` + ``add_noise``); a held-back fraction is used only to report
 the quantization and topographic errors. Same seed, same weights.
 
@@ -33,7 +33,7 @@ from robot_agent.som import (
 
 __all__ = ["TrainResult", "default_weights_path", "main", "train"]
 
-log = logging.getLogger("robot_agent.train_som")
+log = logging.getLogger("deploy.tuning.train_som")
 ROBOT_RADIUS_M = 0.25  # [m] rim radius of the robots the map is trained for
 
 
