@@ -22,15 +22,18 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from shapely.geometry import Polygon
 
 from protocol.errors import first_error
 
 __all__ = [
+    "MachineSpec",
     "ObstacleSpec",
     "RobotSpec",
     "Scenario",
     "ScenarioError",
     "SonarSpec",
+    "StationSpec",
     "list_scenarios",
     "load_scenario",
     "scenario_bounds",
@@ -38,8 +41,11 @@ __all__ = [
     "scenario_to_yaml_dict",
 ]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # newest file version; version 1 files load unchanged
+SCHEMA_VERSIONS = (1, 2)
 Repeat = Literal["once", "loop", "patrol"]
+StationKind = Literal["setup", "machine", "depot", "charger"]
+VehicleKind = Literal["agv", "forklift", "cart", "person", "other"]
 Point = tuple[float, float]
 
 
@@ -69,11 +75,12 @@ class RobotSpec:
     id: str
     start: Point  # [m]
     heading_rad: float  # [rad] CCW from +x
-    goal: Point  # [m]
+    goal: Point  # [m] (a station's position when the file names one)
     max_speed_mps: float  # [m/s]
     max_turn_rate_radps: float  # [rad/s]
     max_accel_mps2: float | None  # [m/s^2], None = unlimited
     radius_m: float  # [m]
+    goal_station: str | None = None  # the station the file names as goal, if any
 
 
 @dataclass(frozen=True)
@@ -87,6 +94,31 @@ class ObstacleSpec:
     heading_rad: float | None = None  # [rad]
     waypoints: tuple[Point, ...] | None = None  # [m]
     repeat: Repeat = "once"
+    kind: VehicleKind = "other"
+    route_known: bool = False  # the workcell knows its route (waypoints, repeat, speed)
+
+
+@dataclass(frozen=True)
+class StationSpec:
+    """A place a robot docks at: the set-up station, a machine's load port, a depot, a charger."""
+
+    id: str
+    kind: StationKind
+    x: float  # [m]
+    y: float  # [m]
+    heading_rad: float  # [rad] docking heading
+
+    @property
+    def position(self) -> Point:
+        return (self.x, self.y)
+
+
+@dataclass(frozen=True)
+class MachineSpec:
+    """A machine block: a closed polygon [m] that is a wall to the robots and their sonar."""
+
+    id: str
+    polygon: tuple[Point, ...]  # vertices, not repeated at the end
 
 
 @dataclass(frozen=True)
@@ -104,20 +136,33 @@ class Scenario:
     robots: tuple[RobotSpec, ...]
     obstacles: tuple[ObstacleSpec, ...]
     walls: tuple[tuple[Point, ...], ...]  # polylines [m]
+    stations: tuple[StationSpec, ...] = ()
+    machines: tuple[MachineSpec, ...] = ()
     source: str = field(default="<dict>", compare=False)
 
+    def wall_polylines(self) -> list[tuple[Point, ...]]:
+        """Every wall polyline, machine outlines closed, walls first [m]."""
+        return [*self.walls, *((*m.polygon, m.polygon[0]) for m in self.machines)]
+
     def wall_segments(self) -> np.ndarray:
-        """All wall polylines as ``(K, 4)`` segments ``[x1, y1, x2, y2]`` [m]."""
+        """All wall polylines (machines included) as ``(K, 4)`` segments ``[x1, y1, x2, y2]`` [m]."""
         parts = [
-            np.hstack((np.asarray(w[:-1]), np.asarray(w[1:]))) for w in self.walls if len(w) >= 2
+            np.hstack((np.asarray(w[:-1]), np.asarray(w[1:]))) for w in self.wall_polylines() if len(w) >= 2
         ]
         return np.vstack(parts).astype(np.float64) if parts else np.zeros((0, 4))
+
+    def station(self, station_id: str) -> StationSpec:
+        """The station ``station_id``; KeyError if there is none."""
+        for s in self.stations:
+            if s.id == station_id:
+                return s
+        raise KeyError(station_id)
 
 
 def scenario_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
     """Bounding box [m] of everything in the scenario: walls, robot starts and goals, obstacles."""
     pts: list[tuple[float, float]] = []
-    for wall in scenario.walls:
+    for wall in scenario.wall_polylines():
         pts.extend(wall)
     for r in scenario.robots:
         pts += [tuple(r.start), tuple(r.goal)]
@@ -150,7 +195,7 @@ class _RobotFile(_Base):
     id: str = Field(min_length=1)
     start: Point  # [m]
     heading: float  # [deg]
-    goal: Point  # [m]
+    goal: Point | str  # [m], or a station id (version 2)
     max_speed: float = Field(gt=0)  # [m/s]
     max_turn_rate: float = Field(gt=0)  # [deg/s]
     max_accel: float | None = Field(None, gt=0)  # [m/s^2]
@@ -165,6 +210,19 @@ class _ObstacleFile(_Base):
     repeat: Repeat | None = None
     speed: float = Field(gt=0)  # [m/s]
     radius: float = Field(gt=0)  # [m]
+    kind: VehicleKind | None = None  # version 2; default other
+    route_known: bool | None = None  # version 2; default: waypoint vehicles yes, people and CV no
+
+
+class _StationFile(_Base):
+    id: str = Field(min_length=1)
+    kind: StationKind
+    pose: tuple[float, float, float]  # [m, m, deg]
+
+
+class _MachineFile(_Base):
+    id: str = Field(min_length=1)
+    polygon: list[Point] = Field(min_length=3)  # [m], closed automatically
 
 
 class _ScenarioFile(_Base):
@@ -179,6 +237,8 @@ class _ScenarioFile(_Base):
     robots: list[_RobotFile] = Field(min_length=1)
     obstacles: list[_ObstacleFile] | None = None
     walls: list[Annotated[list[Point], Field(min_length=2)]] | None = None
+    stations: list[_StationFile] | None = None  # version 2
+    machines: list[_MachineFile] | None = None  # version 2
 
 
 # --------------------------------------------------------------------------- errors
@@ -216,30 +276,100 @@ def _pt(p: Point) -> Point:
 
 def _check(f: _ScenarioFile, source: str) -> None:
     """Cross-field rules pydantic field constraints cannot express."""
-    if f.version != SCHEMA_VERSION:
-        raise _fail(source, "version", f"must be {SCHEMA_VERSION}, got {f.version}")
+    if f.version not in SCHEMA_VERSIONS:
+        raise _fail(source, "version", f"must be one of {', '.join(map(str, SCHEMA_VERSIONS))}, got {f.version}")
     if f.sonar.max_range <= f.sonar.min_range:
         raise _fail(source, "sonar.max_range", f"must be > min_range ({f.sonar.min_range})")
+    if f.version < 2:
+        _check_v1_only(f, source)
+    _check_unique(source, [("robots", i, r.id) for i, r in enumerate(f.robots)]
+                  + [("obstacles", i, o.id) for i, o in enumerate(f.obstacles or [])])
+    _check_unique(source, [("stations", i, s.id) for i, s in enumerate(f.stations or [])])
+    _check_unique(source, [("machines", i, m.id) for i, m in enumerate(f.machines or [])])
+    stations = {s.id for s in f.stations or []}
+    for i, r in enumerate(f.robots):
+        if isinstance(r.goal, str) and r.goal not in stations:
+            known = ", ".join(sorted(stations)) or "none"
+            raise _fail(source, f"robots[{i}].goal", f"no station {r.goal!r} (stations: {known})")
+    for i, m in enumerate(f.machines or []):
+        if not Polygon(m.polygon).is_valid or Polygon(m.polygon).area <= 0.0:
+            raise _fail(source, f"machines[{i}].polygon", "must be a simple polygon with an area (no self-crossing)")
+    for i, o in enumerate(f.obstacles or []):
+        _check_obstacle(o, f"obstacles[{i}]", source)
+
+
+def _check_v1_only(f: _ScenarioFile, source: str) -> None:
+    """Version 1 files have no stations, machines, station goals or vehicle kinds."""
+    for name in ("stations", "machines"):
+        if getattr(f, name) is not None:
+            raise _fail(source, name, "needs version: 2")
+    for i, r in enumerate(f.robots):
+        if isinstance(r.goal, str):
+            raise _fail(source, f"robots[{i}].goal", "a station goal needs version: 2")
+    for i, o in enumerate(f.obstacles or []):
+        for name in ("kind", "route_known"):
+            if getattr(o, name) is not None:
+                raise _fail(source, f"obstacles[{i}].{name}", "needs version: 2")
+
+
+def _check_unique(source: str, items: list[tuple[str, int, str]]) -> None:
     seen: dict[str, str] = {}
-    items = [("robots", i, r.id) for i, r in enumerate(f.robots)]
-    items += [("obstacles", i, o.id) for i, o in enumerate(f.obstacles or [])]
     for group, i, ident in items:
         where = f"{group}[{i}].id"
         if ident in seen:
             raise _fail(source, where, f"duplicate id {ident!r} (also {seen[ident]})")
         seen[ident] = where
-    for i, o in enumerate(f.obstacles or []):
-        here = f"obstacles[{i}]"
-        has_cv = o.start is not None or o.heading is not None
-        if has_cv and o.waypoints is not None:
-            raise _fail(source, here, "give either start + heading or waypoints, not both")
-        if o.waypoints is None:
-            if o.start is None:
-                raise _fail(source, f"{here}.start", "required (or give waypoints)")
-            if o.heading is None:
-                raise _fail(source, f"{here}.heading", "required with start")
-            if o.repeat is not None:
-                raise _fail(source, f"{here}.repeat", "only allowed with waypoints")
+
+
+def _check_obstacle(o: _ObstacleFile, here: str, source: str) -> None:
+    has_cv = o.start is not None or o.heading is not None
+    if has_cv and o.waypoints is not None:
+        raise _fail(source, here, "give either start + heading or waypoints, not both")
+    if o.waypoints is None:
+        if o.start is None:
+            raise _fail(source, f"{here}.start", "required (or give waypoints)")
+        if o.heading is None:
+            raise _fail(source, f"{here}.heading", "required with start")
+        if o.repeat is not None:
+            raise _fail(source, f"{here}.repeat", "only allowed with waypoints")
+        if o.route_known:
+            raise _fail(source, f"{here}.route_known", "only a waypoint route can be known")
+
+
+def _robot_si(r: _RobotFile, stations: dict[str, StationSpec]) -> RobotSpec:
+    station = stations[r.goal] if isinstance(r.goal, str) else None
+    return RobotSpec(
+        id=r.id,
+        start=_pt(r.start),
+        heading_rad=_deg_to_rad(r.heading),
+        goal=station.position if station is not None else _pt(r.goal),  # type: ignore[arg-type]
+        max_speed_mps=r.max_speed,
+        max_turn_rate_radps=_deg_to_rad(r.max_turn_rate),
+        max_accel_mps2=r.max_accel,
+        radius_m=r.radius,
+        goal_station=station.id if station is not None else None,
+    )
+
+
+def _obstacle_si(o: _ObstacleFile) -> ObstacleSpec:
+    kind = o.kind or "other"
+    known = o.route_known if o.route_known is not None else (o.waypoints is not None and kind != "person")
+    return ObstacleSpec(
+        id=o.id,
+        radius_m=o.radius,
+        speed_mps=o.speed,
+        start=None if o.start is None else _pt(o.start),
+        heading_rad=None if o.heading is None else _deg_to_rad(o.heading),
+        waypoints=None if o.waypoints is None else tuple(_pt(p) for p in o.waypoints),
+        repeat=o.repeat or "once",
+        kind=kind,
+        route_known=known,
+    )
+
+
+def _sonar_si(s: _SonarFile) -> SonarSpec:
+    return SonarSpec(count=s.count, beam_width_rad=_deg_to_rad(s.beam_width), min_range_m=s.min_range,
+                     max_range_m=s.max_range, noise_std_m=s.noise_std, dropout=s.dropout)
 
 
 def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
@@ -263,41 +393,9 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         path, problem = first_error(exc)
         raise _fail(source, path or "<root>", problem) from None
     _check(f, source)
-    s = f.sonar
-    sonar = SonarSpec(
-        count=s.count,
-        beam_width_rad=_deg_to_rad(s.beam_width),
-        min_range_m=s.min_range,
-        max_range_m=s.max_range,
-        noise_std_m=s.noise_std,
-        dropout=s.dropout,
-    )
-    robots = tuple(
-        RobotSpec(
-            id=r.id,
-            start=_pt(r.start),
-            heading_rad=_deg_to_rad(r.heading),
-            goal=_pt(r.goal),
-            max_speed_mps=r.max_speed,
-            max_turn_rate_radps=_deg_to_rad(r.max_turn_rate),
-            max_accel_mps2=r.max_accel,
-            radius_m=r.radius,
-        )
-        for r in f.robots
-    )
-    obstacles = tuple(
-        ObstacleSpec(
-            id=o.id,
-            radius_m=o.radius,
-            speed_mps=o.speed,
-            start=None if o.start is None else _pt(o.start),
-            heading_rad=None if o.heading is None else _deg_to_rad(o.heading),
-            waypoints=None if o.waypoints is None else tuple(_pt(p) for p in o.waypoints),
-            repeat=o.repeat or "once",
-        )
-        for o in (f.obstacles or [])
-    )
-    walls = tuple(tuple(_pt(p) for p in w) for w in (f.walls or []))
+    stations = tuple(StationSpec(s.id, s.kind, float(s.pose[0]), float(s.pose[1]), _deg_to_rad(s.pose[2]))
+                     for s in f.stations or [])
+    by_id = {s.id: s for s in stations}
     return Scenario(
         version=f.version,
         name=f.name,
@@ -306,10 +404,12 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         duration_s=f.duration,
         seed=f.seed,
         goal_tolerance_m=f.goal_tolerance,
-        sonar=sonar,
-        robots=robots,
-        obstacles=obstacles,
-        walls=walls,
+        sonar=_sonar_si(f.sonar),
+        robots=tuple(_robot_si(r, by_id) for r in f.robots),
+        obstacles=tuple(_obstacle_si(o) for o in f.obstacles or []),
+        walls=tuple(tuple(_pt(p) for p in w) for w in (f.walls or [])),
+        stations=stations,
+        machines=tuple(MachineSpec(m.id, tuple(_pt(p) for p in m.polygon)) for m in f.machines or []),
         source=source,
     )
 
@@ -322,7 +422,7 @@ def scenario_to_yaml_dict(s: Scenario) -> dict:
             "id": r.id,
             "start": list(r.start),
             "heading": _rad_to_deg(r.heading_rad),
-            "goal": list(r.goal),
+            "goal": r.goal_station if r.goal_station is not None else list(r.goal),
             "max_speed": r.max_speed_mps,
             "max_turn_rate": _rad_to_deg(r.max_turn_rate_radps),
         }
@@ -341,8 +441,11 @@ def scenario_to_yaml_dict(s: Scenario) -> dict:
             row["repeat"] = o.repeat
         row["speed"] = o.speed_mps
         row["radius"] = o.radius_m
+        if s.version >= 2:
+            row["kind"] = o.kind
+            row["route_known"] = o.route_known
         obstacles.append(row)
-    return {
+    out = {
         "version": s.version,
         "name": s.name,
         "description": s.description,
@@ -362,6 +465,11 @@ def scenario_to_yaml_dict(s: Scenario) -> dict:
         "obstacles": obstacles,
         "walls": [[list(p) for p in w] for w in s.walls],
     }
+    if s.version >= 2:
+        out["stations"] = [{"id": st.id, "kind": st.kind, "pose": [st.x, st.y, _rad_to_deg(st.heading_rad)]}
+                           for st in s.stations]
+        out["machines"] = [{"id": m.id, "polygon": [list(p) for p in m.polygon]} for m in s.machines]
+    return out
 
 
 # --------------------------------------------------------------------------- files

@@ -95,10 +95,10 @@ def test_both_start_and_waypoints(tmp_path) -> None:
     assert ": obstacles[1]: " in msg and "not both" in msg
 
 
-def test_version_2(tmp_path) -> None:
+def test_unknown_version(tmp_path) -> None:
     d = _base()
-    d["version"] = 2
-    assert ": version: must be 1" in _error(d, tmp_path)
+    d["version"] = 3
+    assert ": version: must be one of 1, 2, got 3" in _error(d, tmp_path)
 
 
 def test_duplicate_id_and_ranges(tmp_path) -> None:
@@ -132,3 +132,61 @@ def test_missing_file_and_unknown_name(tmp_path) -> None:
         load_scenario(tmp_path / "nope.yaml")
     with pytest.raises(ScenarioError, match="unknown scenario name; shipped: .*table1"):
         load_scenario("no_such_scenario")
+
+
+def _v2() -> dict:
+    d = _base()
+    d["version"] = 2
+    d["stations"] = [{"id": "S0", "kind": "setup", "pose": [1.0, 0.5, 90.0]},
+                     {"id": "M1", "kind": "machine", "pose": [4.0, 6.0, 0.0]}]
+    d["machines"] = [{"id": "M1", "polygon": [[4.5, 5.0], [6.0, 5.0], [6.0, 7.0], [4.5, 7.0]]}]
+    d["robots"][0]["goal"] = "M1"
+    d["obstacles"][0].update(kind="person")
+    return d
+
+
+def test_version_2_stations_machines_and_station_goal() -> None:
+    s = scenario_from_dict(_v2(), "v2.yaml")
+    assert s.robots[0].goal == (4.0, 6.0) and s.robots[0].goal_station == "M1"
+    assert s.station("S0").kind == "setup" and s.station("S0").heading_rad == pytest.approx(math.pi / 2)
+    segs = s.wall_segments()
+    assert segs.shape[0] == len(scenario_from_dict(_base()).wall_segments()) + 4  # the machine, closed
+    assert [4.5, 7.0, 4.5, 5.0] in segs.tolist()
+    assert scenario_from_dict(scenario_to_yaml_dict(s), "v2.yaml") == s
+
+
+def test_vehicle_kind_and_route_known_defaults() -> None:
+    d = _v2()
+    d["obstacles"] = [
+        {"id": "agv", "waypoints": [[0, 0], [5, 0]], "repeat": "patrol", "speed": 0.4, "radius": 0.4, "kind": "agv"},
+        {"id": "p", "waypoints": [[0, 1], [5, 1]], "speed": 0.8, "radius": 0.3, "kind": "person"},
+        {"id": "cv", "start": [0, 2], "heading": 0, "speed": 0.5, "radius": 0.3},
+        {"id": "told", "waypoints": [[0, 3], [5, 3]], "speed": 0.5, "radius": 0.3, "route_known": False},
+    ]
+    s = scenario_from_dict(d)
+    assert [(o.kind, o.route_known) for o in s.obstacles] == [
+        ("agv", True), ("person", False), ("other", False), ("other", False)]
+    v1 = scenario_from_dict(_base())  # version 1: waypoint vehicles known, constant velocity not
+    assert all(o.route_known == (o.waypoints is not None) for o in v1.obstacles)
+
+
+@pytest.mark.parametrize(("mutate", "message"), [
+    (lambda d: d["robots"][0].update(goal="M9"), "robots[0].goal: no station 'M9' (stations: M1, S0)"),
+    (lambda d: d["machines"][0].update(polygon=[[0, 0], [2, 2], [2, 0], [0, 2]]), "machines[0].polygon: must be a simple"),
+    (lambda d: d["stations"].append({"id": "S0", "kind": "depot", "pose": [0, 0, 0]}), "stations[2].id: duplicate id 'S0'"),
+    (lambda d: d["stations"][0].update(kind="warehouse"), "stations[0].kind:"),
+    (lambda d: d["obstacles"][0].update(kind="robot"), "obstacles[0].kind:"),
+    (lambda d: d["obstacles"][1].update(route_known=True, waypoints=None), "route_known: only a waypoint route"),
+])
+def test_version_2_errors_name_the_field(tmp_path, mutate, message) -> None:
+    d = _v2()
+    mutate(d)
+    assert message in _error(d, tmp_path)
+
+
+def test_version_1_refuses_version_2_fields(tmp_path) -> None:
+    d = _v2()
+    d["version"] = 1
+    assert "stations: needs version: 2" in _error(d, tmp_path)
+    d.pop("stations"), d.pop("machines")
+    assert "robots[0].goal: a station goal needs version: 2" in _error(d, tmp_path)
