@@ -35,6 +35,7 @@ class RunSpec:
     planner: str = DEFAULT_PLANNER  # the agents' planner
     workcell: bool = True  # run the workcell computer
     workcell_strategy: str = DEFAULT_STRATEGY
+    workcell_knows: str = workcell_main.DEFAULT_KNOWLEDGE  # tracks | layout | layout+routes
     horizon: int | None = None  # workcell search horizon [control periods]
     seed: int | None = None
     mode: str = "lockstep"
@@ -50,6 +51,7 @@ class RunSpec:
         return {"seed": self.seed if self.seed is not None else scenario.seed, "mode": self.mode,
                 "planner": self.planner, "workcell": self.workcell,
                 "workcell_strategy": self.workcell_strategy if self.workcell else None,
+                "workcell_knows": self.workcell_knows if self.workcell else None,
                 "latency_ms": self.latency_ms, "jitter_ms": self.jitter_ms, "loss": self.loss,
                 "horizon": self.horizon}
 
@@ -74,6 +76,9 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")
     p.add_argument("--workcell-strategy", choices=STRATEGIES, default=DEFAULT_STRATEGY,
                    help="workcell decision rule: the paper's search or the velocity-obstacle baseline")
+    p.add_argument("--workcell-knows", choices=workcell_main.KNOWLEDGE, default=workcell_main.DEFAULT_KNOWLEDGE,
+                   help="what the workcell knows: vehicle tracks only (the paper), + the layout (routes the robot "
+                        "through the aisles), + the known vehicles' routes (default)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
                    help="record every bus message (JSON, sim-time stamps) into an MCAP file")
     p.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
@@ -93,7 +98,8 @@ def run_parser() -> argparse.ArgumentParser:
 def spec_from_args(args: argparse.Namespace, scenario_arg: str) -> RunSpec:
     """The run ``deploy run`` flags ask for."""
     return RunSpec(scenario_arg=scenario_arg, planner=args.planner, workcell=not args.no_workcell,
-                   workcell_strategy=args.workcell_strategy, horizon=args.horizon, seed=args.seed, mode=args.mode,
+                   workcell_strategy=args.workcell_strategy, workcell_knows=args.workcell_knows,
+                   horizon=args.horizon, seed=args.seed, mode=args.mode,
                    speed=args.speed, latency_ms=args.latency_ms, jitter_ms=args.jitter_ms, loss=args.loss,
                    burst=args.burst, cell=args.cell)
 
@@ -129,6 +135,7 @@ def child_plan(spec: RunSpec, scenario: Scenario, endpoint: str | None, out: Pat
         plan.append(ChildSpec(f"robot_agent.{r.id}", "robot_agent", argv, keys.agent_identity(r.id), ap))
     if spec.workcell:
         seed = spec.seed if spec.seed is not None else scenario.seed
-        argv = child_argv(cp, seed=seed, horizon=spec.horizon, strategy=spec.workcell_strategy, **link, **common)
+        argv = child_argv(cp, seed=seed, horizon=spec.horizon, strategy=spec.workcell_strategy,
+                          workcell_knows=spec.workcell_knows, cell_file=spec.scenario_arg, **link, **common)
         plan.append(ChildSpec("workcell_server", "workcell_server", argv, keys.WORKCELL, cp))
     return plan

@@ -17,6 +17,7 @@ import threading
 import time
 from pathlib import Path
 
+from cell.routing import NoRouteError
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
@@ -27,6 +28,7 @@ from deploy.summary import ProcessReports, build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
 from protocol.cli import EXIT_FAILED, EXIT_USAGE
 from protocol.session import install_stop_signals
+from workcell_server.routes import check_routes
 from world_sim.recorder import read_trajectory
 
 log = logging.getLogger("deploy")
@@ -53,6 +55,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
     spec = spec_from_args(args, scenario_arg)
+    try:
+        check_routes(scenario)  # a goal no robot can reach is a bad scenario, whoever drives
+    except NoRouteError as exc:
+        print(f"deploy: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     options = spec.options(scenario)
     opts = RunOptions(spec, scenario, out, quiet=args.quiet, record=args.record, record_metadata=options)
     stop = threading.Event()

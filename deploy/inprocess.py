@@ -55,13 +55,14 @@ def run_inprocess(
     loss: float = 0.0,
     burst: BurstLoss | None = None,
     workcell_strategy: str = "paper",
+    workcell_knows: str = workcell_main.DEFAULT_KNOWLEDGE,
     horizon: int | None = None,
     cell: str = "cell1",
 ) -> InprocessResult:
     """Run ``scenario`` to the end in lockstep (see the module docstring)."""
     spec = RunSpec(scenario_arg=scenario.name, planner=planner, workcell=workcell,
-                   workcell_strategy=workcell_strategy, horizon=horizon, seed=seed, latency_ms=latency_ms,
-                   jitter_ms=jitter_ms, loss=loss, burst=burst, cell=cell)
+                   workcell_strategy=workcell_strategy, workcell_knows=workcell_knows, horizon=horizon,
+                   seed=seed, latency_ms=latency_ms, jitter_ms=jitter_ms, loss=loss, burst=burst, cell=cell)
     return run_spec(spec, scenario)
 
 
@@ -111,7 +112,7 @@ def _join(bus: LocalBus, spec: RunSpec, scenario: Scenario) -> list[tuple[ChildS
         elif child.module == "robot_agent":
             node = agent_main.build_node(args, scenario)
         else:
-            node = workcell_main.build_node(args)
+            node = workcell_main.build_node(args, scenario)
         joined.append((child, bus.join(node)))
     return joined
 

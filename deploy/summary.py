@@ -50,7 +50,8 @@ class RobotResult(_Record):
     collisions: list[Collision]
     interventions: int  # ticks steered by a workcell subgoal
     subgoal_episodes: int
-    lower_bound_s: float  # straight line / top speed
+    lower_bound_s: float | None  # shortest collision-free route / top speed (None: no route)
+    straight_lower_bound_s: float | None = None  # straight line / top speed
 
 
 class LinkTotals(_Record):
@@ -105,6 +106,14 @@ class EpisodeRecord(_Record):
     subgoals: int
 
 
+class RouteRecord(_Record):
+    robot_id: str
+    version: int
+    t_s: float  # [s]
+    reason: str  # plan | replan | stall
+    waypoints: list[tuple[float, float]]  # [m]
+
+
 class Recording(_Record):
     path: str
     messages: int
@@ -124,7 +133,8 @@ class RunSummary(_Record):
     failure: str | None = None
     sim_time_s: float | None = None
     time_to_goal_s: float | None = None
-    lower_bound_s: float | None = None
+    lower_bound_s: float | None = None  # [s] shortest collision-free route / top speed
+    straight_lower_bound_s: float | None = None  # [s] straight line / top speed
     path_length_m: float | None = None
     min_clearance_m: float | None = None
     collisions: list[Collision] = []
@@ -145,6 +155,9 @@ class RunSummary(_Record):
     intervention_episodes: list[EpisodeRecord] | None = None
     subgoals_sent: dict[str, int] | None = None
     subgoals_by_obstacle: dict[str, int] | None = None
+    routes: list[RouteRecord] | None = None  # every route version the workcell planned
+    route_stalls: dict[str, int] | None = None  # robot id -> stalls the workcell guided out of
+    detours_sent: dict[str, int] | None = None
     workcell_strategy: str | None = None
     ready_s: float | None = None  # [s] wall time until every process was up
     recording: Recording | None = None
@@ -193,7 +206,8 @@ def _link_total(parts: list[dict[str, Any]]) -> LinkTotals:
 def _workcell_fields(workcell: dict[str, Any] | None) -> dict[str, Any]:
     if workcell is None:
         return {}
-    keys = ("min_collision_index", "data_age_s", "intervention_episodes", "subgoals_sent", "subgoals_by_obstacle")
+    keys = ("min_collision_index", "data_age_s", "intervention_episodes", "subgoals_sent", "subgoals_by_obstacle",
+            "routes", "route_stalls", "detours_sent")
     return {k: workcell.get(k) for k in keys}
 
 
@@ -201,10 +215,13 @@ def _robot_totals(robots: dict[str, RobotResult]) -> dict[str, Any]:
     per = list(robots.values())
     reached = [r.time_to_goal_s for r in per]
     t_goal = max(reached) if per and all(t is not None for t in reached) else None  # type: ignore[type-var]
-    bound = max(r.lower_bound_s for r in per) if per else None
+    bounds = [r.lower_bound_s for r in per]
+    bound = max(bounds) if per and None not in bounds else None  # type: ignore[type-var]
+    straight = [r.straight_lower_bound_s for r in per]
     return {
         "time_to_goal_s": t_goal,
         "lower_bound_s": bound,
+        "straight_lower_bound_s": max(straight) if per and None not in straight else None,  # type: ignore[type-var]
         "path_length_m": sum(r.path_length_m for r in per) if per else None,
         "min_clearance_m": min(r.min_clearance_m for r in per) if per else None,
         "collisions": [c.model_copy(update={"robot_id": rid}) for rid, r in robots.items() for c in r.collisions],

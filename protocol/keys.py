@@ -2,7 +2,7 @@
 
 Layout (``<cell>`` is the workcell name, ``<id>`` a robot or obstacle id)::
 
-    fms/<cell>/robot/<id>/{state,sonar,cmd,report,subgoal}
+    fms/<cell>/robot/<id>/{state,sonar,cmd,report,subgoal,route}
     fms/<cell>/obstacle/<id>/track
     fms/<cell>/sim/{tick,tick_done}
     fms/<cell>/heartbeat/<role>/<id>
@@ -22,12 +22,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 ROOT = "fms"
-ROBOT_TOPICS = ("state", "sonar", "cmd", "report", "subgoal")
+ROBOT_TOPICS = ("state", "sonar", "cmd", "report", "subgoal", "route")
 SIM_TOPICS = ("tick", "tick_done")
 ROLES = ("world", "agent", "workcell", "harness")
 _CHUNK = re.compile(r"^[A-Za-z0-9_.-]+$")
 
-RobotTopic = Literal["state", "sonar", "cmd", "report", "subgoal"]
+RobotTopic = Literal["state", "sonar", "cmd", "report", "subgoal", "route"]
 
 
 def _chunk(name: str, what: str) -> str:

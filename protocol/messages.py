@@ -111,6 +111,7 @@ class RobotReport(Header):
     max_turn_rate: NonNegFinite  # [rad/s]
     max_accel: NonNegFinite | None = None  # [m/s^2], None = unlimited
     radius: NonNegFinite  # [m]
+    route_version: Annotated[int, Field(ge=0)] = 0  # version of the route it follows (0 = none)
 
 
 class ObstacleTrack(Header):
@@ -141,12 +142,31 @@ class Subgoal(Header):
     indices: dict[Ident, CollisionIndex] = Field(default_factory=dict)  # C_j(t) [s] per obstacle
 
 
+class Route(Header):
+    """Workcell -> agent over the wireless link: the way to the goal through the cell's aisles.
+
+    The agent holds the newest version and follows it by itself (a look-ahead point along it is
+    its dead-reckoning target), so a late or lost packet changes nothing until a new version
+    arrives. A route that is the straight line to the goal is never sent.
+    """
+
+    type: Literal["route"] = "route"
+    robot_id: Ident
+    tick: Annotated[int, Field(ge=0)] = 0  # the world tick it was planned at
+    version: Annotated[int, Field(ge=1)]  # increases with every re-plan for this robot
+    valid_from: NonNegFinite  # [s] sim time from which it replaces the previous version
+    goal: Point  # [m] the goal it leads to (its last waypoint)
+    waypoints: Annotated[tuple[Point, ...], Field(min_length=2, max_length=512)]  # [m], start first
+    reason: Literal["plan", "replan", "stall"] = "plan"
+
+
 class TickDone(Header):
     """Workcell -> world (lockstep): the workcell has finished its work for this tick."""
 
     type: Literal["tick_done"] = "tick_done"
     tick: Annotated[int, Field(ge=0)]
     subgoals: dict[Ident, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)  # sent this tick per robot
+    routes: dict[Ident, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)  # sent this tick per robot
 
 
 class Heartbeat(Header):
@@ -157,7 +177,8 @@ class Heartbeat(Header):
     status: str = "ok"
 
 
-Message = Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTrack | Subgoal | TickDone | Heartbeat
+Message = (Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTrack | Subgoal | Route | TickDone
+           | Heartbeat)
 MESSAGE_TYPES: tuple[type[Header], ...] = (
     Tick,
     RobotState,
@@ -166,6 +187,7 @@ MESSAGE_TYPES: tuple[type[Header], ...] = (
     RobotReport,
     ObstacleTrack,
     Subgoal,
+    Route,
     TickDone,
     Heartbeat,
 )

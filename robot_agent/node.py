@@ -27,16 +27,19 @@ from protocol.messages import (
     Message,
     RobotReport,
     RobotState,
+    Route,
     SonarScan,
     Subgoal,
     Tick,
     TickDone,
     VelocityCommand,
 )
+from robot_agent.route_follow import RouteFollower
 
 log = logging.getLogger(__name__)
 STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
 BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
+ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
 
 
 class PlannerLike(Protocol):
@@ -72,7 +75,8 @@ class AgentConfig:
     robot: RobotLimits
     mode: str = "lockstep"  # 'lockstep' | 'realtime'
     downlink: LinkImpairment = field(default_factory=LinkImpairment)
-    workcell_id: str = keys.WORKCELL.name  # the only sender whose subgoals are accepted
+    workcell_id: str = keys.WORKCELL.name  # the only sender whose subgoals and routes are accepted
+    route_lookahead_m: float = ROUTE_LOOKAHEAD_M  # [m] steer at this point ahead on a held route
     bounds: tuple[float, float, float, float] = (-math.inf, -math.inf, math.inf, math.inf)  # xmin, ymin, xmax, ymax
 
 
@@ -85,6 +89,9 @@ class AgentCounters:
     subgoals_stale: int = 0
     subgoals_invalid: int = 0
     subgoals_unknown_sender: int = 0
+    routes_received: int = 0
+    routes_applied: int = 0  # route versions taken up
+    route_ticks: int = 0  # ticks steered along a route (no subgoal held)
     watchdog_stops: int = 0
 
 
@@ -107,7 +114,8 @@ class AgentNode:
         self.k_subgoal = keys.robot_key(config.cell, rid, "subgoal")
         self.k_tick = keys.sim_key(config.cell, "tick")
         self.k_tick_done = keys.sim_key(config.cell, "tick_done")
-        self.downlink: ImpairedLink[Subgoal] = ImpairedLink(config.downlink, f"downlink/{rid}")
+        self.k_route = keys.robot_key(config.cell, rid, "route")
+        self.downlink: ImpairedLink[Subgoal | Route] = ImpairedLink(config.downlink, f"downlink/{rid}")
         self.counters = AgentCounters()
         self.done = False
         self._seq = 0
@@ -119,13 +127,14 @@ class AgentNode:
         self._expected_subgoals: dict[int, int] = {}  # tick -> subgoals the workcell sent us then
         self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
+        self._route: RouteFollower | None = None
         self._held_counted = False
         self._last_state_wall = 0.0  # [s] clock time of the last state (set by start)
         self._stopped_by_watchdog = False
 
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
-        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_tick, self.k_tick_done]
+        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_route, self.k_tick, self.k_tick_done]
 
     def start(self, now: float) -> list[tuple[str, Message]]:
         self._last_state_wall = now
@@ -143,9 +152,12 @@ class AgentNode:
             self._scan = msg
         elif isinstance(msg, Subgoal) and key == self.k_subgoal:
             self._receive_subgoal(msg, now)
+        elif isinstance(msg, Route) and key == self.k_route:
+            self._receive_route(msg, now)
         elif isinstance(msg, TickDone) and key == self.k_tick_done:
             self._workcell_done = max(self._workcell_done, msg.tick)
-            self._expected_subgoals[msg.tick] = msg.subgoals.get(self.config.robot.id, 0)
+            rid = self.config.robot.id
+            self._expected_subgoals[msg.tick] = msg.subgoals.get(rid, 0) + msg.routes.get(rid, 0)
         elif isinstance(msg, Tick) and key == self.k_tick:
             self._tick = msg
             if msg.final:
@@ -176,9 +188,17 @@ class AgentNode:
 
     def _receive_subgoal(self, msg: Subgoal, now: float) -> None:
         self.counters.subgoals_received += 1
+        self._offer_downlink(msg, now)
+
+    def _receive_route(self, msg: Route, now: float) -> None:
+        self.counters.routes_received += 1
+        self._offer_downlink(msg, now)
+
+    def _offer_downlink(self, msg: Subgoal | Route, now: float) -> None:
+        """A subgoal or route from the workcell enters the modem (from anyone else: dropped)."""
         if msg.sender != self.config.workcell_id:
             self.counters.subgoals_unknown_sender += 1
-            log.warning("subgoal from unknown sender %r dropped", msg.sender)
+            log.warning("%s from unknown sender %r dropped", msg.type, msg.sender)
             return
         t_sent = msg.t_sim if self.config.mode == "lockstep" else now
         self._arrived_subgoals[msg.tick] = self._arrived_subgoals.get(msg.tick, 0) + 1
@@ -219,26 +239,12 @@ class AgentNode:
         for old in [j for j in self._expected_subgoals if j < tick.tick - 1]:
             self._expected_subgoals.pop(old, None)
             self._arrived_subgoals.pop(old, None)
-        link_now = t if self.config.mode == "lockstep" else now
-        for sg in self.downlink.due(link_now):
-            if self._valid_subgoal(sg) and (self._held is None or sg.t_sim >= self._held.t_sim):
-                self._held = sg
-                self._held_counted = False
-        if self._held is not None and self._held.valid_until < t:
-            self.counters.subgoals_stale += 1
-            self._held = None
+        self._take_downlink(t if self.config.mode == "lockstep" else now, t)
         robot = self.config.robot
         running = state.status == "running"
         subgoal = self._held if running else None
         if running:
-            target = (subgoal.x, subgoal.y) if subgoal is not None else robot.goal
-            out = self.planner.step(
-                np.asarray(self._scan.ranges, dtype=float), (state.x, state.y, state.theta), target,
-                robot.max_speed_mps, robot.max_turn_rate_radps,
-                speed_cap_mps=subgoal.advised_speed if subgoal is not None else None,
-                goal_distance_m=math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y),
-            )
-            v, omega, pattern = float(out.v_mps), float(out.omega_radps), out.pattern
+            v, omega, pattern = self._steer(state, subgoal, t)
         else:
             v, omega, pattern = 0.0, 0.0, None
         if subgoal is not None:
@@ -254,9 +260,44 @@ class AgentNode:
             v=state.v, omega=state.omega, goal=robot.goal, mode=mode,
             max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
             max_accel=robot.max_accel_mps2, radius=robot.radius_m,
+            route_version=self._route.version if self._route is not None else 0,
         )
         # the report first: it feeds the longer chain (agent -> workcell -> world)
         return [(self.k_report, report), (self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern))]
+
+    def _take_downlink(self, link_now: float, t: float) -> None:
+        """Take what the modem delivers by now: the newest subgoal and the newest route version."""
+        for m in self.downlink.due(link_now):
+            if isinstance(m, Route):
+                if self._route is None or m.version > self._route.version:
+                    self._route = RouteFollower.of(m, self.config.route_lookahead_m)
+                    self.counters.routes_applied += 1
+            elif self._valid_subgoal(m) and (self._held is None or m.t_sim >= self._held.t_sim):
+                self._held = m
+                self._held_counted = False
+        if self._held is not None and self._held.valid_until < t:
+            self.counters.subgoals_stale += 1
+            self._held = None
+
+    def _steer(self, state: RobotState, subgoal: Subgoal | None, t: float) -> tuple[float, float, int | None]:
+        """The planner's command toward the subgoal, else along the held route, else to the goal."""
+        robot = self.config.robot
+        goal_distance = math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y)
+        if subgoal is not None:
+            target = (subgoal.x, subgoal.y)
+        elif self._route is not None and t >= self._route.valid_from_s:
+            target, goal_distance = self._route.target(state.x, state.y)
+            self.counters.route_ticks += 1
+        else:
+            target = robot.goal
+        assert self._scan is not None
+        out = self.planner.step(
+            np.asarray(self._scan.ranges, dtype=float), (state.x, state.y, state.theta), target,
+            robot.max_speed_mps, robot.max_turn_rate_radps,
+            speed_cap_mps=subgoal.advised_speed if subgoal is not None else None,
+            goal_distance_m=goal_distance,
+        )
+        return float(out.v_mps), float(out.omega_radps), out.pattern
 
     def _command(self, tick: int, v: float, omega: float, subgoal: tuple[float, float] | None,
                  pattern: int | None) -> VelocityCommand:

@@ -14,6 +14,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from cell.routing import Layout
+from cell.scenario import Scenario, load_scenario
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
 from protocol.errors import first_error
 from protocol.runtime import TransportCounters, run_node
@@ -26,10 +28,13 @@ from protocol.session import (
 )
 from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
+from workcell_server.routes import RouteManager, check_routes
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
 from workcell_server.vo import VOConfig
 
 log = logging.getLogger("workcell_server")
+KNOWLEDGE = ("tracks", "layout", "layout+routes")  # what the workcell knows of the cell
+DEFAULT_KNOWLEDGE = "layout+routes"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,6 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vo-horizon", type=float, help="[s] velocity-obstacle time horizon (--strategy vo)")
     p.add_argument("--vo-margin", type=float, help="[m] velocity-obstacle radius margin (--strategy vo)")
     p.add_argument("--monitor-only", action="store_true", help="compute collision indices, send no subgoals")
+    p.add_argument("--workcell-knows", choices=KNOWLEDGE, default=DEFAULT_KNOWLEDGE,
+                   help="tracks: vehicle tracks only (the paper); layout: + the cell layout (routes the robots "
+                        "through the aisles, guards against stalls); layout+routes: + the known vehicles' routes")
+    p.add_argument("--cell-file", help="the cell: a scenario YAML (shipped name or path) with walls, machines "
+                                       "and stations; needed unless --workcell-knows tracks")
     p.add_argument("--out", type=Path, help="write workcell.json (indices, interventions, link) here on exit")
     p.add_argument("-v", "--verbose", action="store_true")
     add_link_args(p)
@@ -51,12 +61,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def build_node(args: argparse.Namespace) -> WorkcellNode:
-    """The workcell node ``args`` describe.
+def build_routes(args: argparse.Namespace, cell: Scenario | None) -> RouteManager | None:
+    """The route guard when the workcell knows the layout; every robot of the cell file must have
+    a route to its goal (NoRouteError names the robot and the goal).
+
+    Raises:
+        ValueError: The layout is wanted but no cell file is given, or a robot has no route.
+    """
+    if args.workcell_knows == "tracks" or cell is None:
+        return None
+    routes = RouteManager(Layout.from_scenario(cell))
+    check_routes(cell, routes.layout, routes.config.margin_m)  # a goal nobody can reach: an error now
+    return routes
+
+
+def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> WorkcellNode:
+    """The workcell node ``args`` describe (``cell`` instead of loading ``args.cell_file``).
 
     Raises:
         WorkcellConfigError: The planner file or a flag that overrides it is invalid.
-        ValueError: A VO flag is out of range.
+        ValueError: A VO flag is out of range, the cell file does not load (ScenarioError) or a
+            robot of it has no route (NoRouteError).
     """
     config = load_workcell_config(args.config)
     updates = {}
@@ -75,7 +100,13 @@ def build_node(args: argparse.Namespace) -> WorkcellNode:
         flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[where]
         raise ValueError(f"{flag}: {problem}") from None
     node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
-    return WorkcellNode(node_conf, None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config))
+    planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config)
+    if args.workcell_knows != "tracks" and cell is None:
+        if not args.cell_file:
+            raise ValueError(f"--workcell-knows {args.workcell_knows} needs --cell-file (or --workcell-knows tracks)")
+        cell = load_scenario(args.cell_file)
+    known = {o.id: o for o in cell.obstacles if o.route_known} if cell and args.workcell_knows == "layout+routes" else {}
+    return WorkcellNode(node_conf, planner, routes=build_routes(args, cell), known_routes=known)
 
 
 def report(node: WorkcellNode, transport: TransportCounters, strategy: str) -> dict[str, Any]:

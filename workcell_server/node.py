@@ -21,11 +21,14 @@ from typing import Any
 
 import numpy as np
 
+from cell.route_prediction import predict as predict_along_route
+from cell.scenario import ObstacleSpec
 from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
-from protocol.messages import Message, ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
+from protocol.messages import Message, ObstacleTrack, RobotReport, Route, Subgoal, Tick, TickDone
 from workcell_server.collision_index import collision_index
 from workcell_server.episodes import EpisodeGrouper
+from workcell_server.routes import RobotSituation, RouteManager
 from workcell_server.views import MoverView, RobotView
 
 log = logging.getLogger(__name__)
@@ -53,9 +56,13 @@ class WorkcellNode:
     sender = keys.WORKCELL.name
     watch_liveliness = False
 
-    def __init__(self, config: WorkcellNodeConfig, planner: Any | None, wall: Callable[[], float] = time.time) -> None:
+    def __init__(self, config: WorkcellNodeConfig, planner: Any | None, wall: Callable[[], float] = time.time,
+                 routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None) -> None:
         self.config = config
         self.planner = planner
+        self.routes = routes  # None: the workcell does not know the layout (the paper's workcell)
+        self.known_routes = known_routes or {}  # vehicles whose routes it knows: predicted along them
+        self.detours: dict[str, int] = {}  # robot id -> detour subgoals sent
         self._wall = wall  # stamps t_wall of what it sends
         self.k_tick = keys.sim_key(config.cell, "tick")
         self.k_done = keys.sim_key(config.cell, "tick_done")
@@ -155,12 +162,38 @@ class WorkcellNode:
             self.age_max_s = max(self.age_max_s, age)
             self._age_est_s = age if self._age_est_s is None else (1 - AGE_EWMA) * self._age_est_s + AGE_EWMA * age
         out: list[tuple[str, Message]] = self._plan(t, tick) if self._robots else []
+        if self.routes is not None and self._robots:
+            out += self._guide(t, tick, {m.robot_id for _, m in out if isinstance(m, Subgoal)})
         counts: dict[str, int] = {}
+        routes: dict[str, int] = {}
         for _, m in out:
             if isinstance(m, Subgoal):
                 counts[m.robot_id] = counts.get(m.robot_id, 0) + 1
+            elif isinstance(m, Route):
+                routes[m.robot_id] = routes.get(m.robot_id, 0) + 1
         out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t,
-                                          t_wall=self._wall(), tick=tick.tick, subgoals=counts)))
+                                          t_wall=self._wall(), tick=tick.tick, subgoals=counts, routes=routes)))
+        return out
+
+    def _guide(self, t: float, tick: Tick, advised: set[str]) -> list[tuple[str, Message]]:
+        """Routes to (re)send and detours for stalled robots (the layout-aware workcell)."""
+        assert self.routes is not None
+        situations = [RobotSituation(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, goal=r.goal, radius_m=r.radius,
+                                     max_speed_mps=r.max_speed, route_version=r.route_version,
+                                     advised=r.mode == "subgoal" or r.robot_id in advised, done=r.mode == "done")
+                      for r in self._robots.values()]
+        plans, detours = self.routes.update(t, situations)
+        out: list[tuple[str, Message]] = []
+        for p in plans:
+            out.append((keys.robot_key(self.config.cell, p.robot_id, "route"), Route(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=p.robot_id,
+                tick=tick.tick, version=p.version, valid_from=t, goal=p.goal, waypoints=p.waypoints,
+                reason=p.reason)))
+        for d in detours:
+            self.detours[d.robot_id] = self.detours.get(d.robot_id, 0) + 1
+            out.append((keys.robot_key(self.config.cell, d.robot_id, "subgoal"), Subgoal(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=d.robot_id,
+                tick=tick.tick, x=d.x, y=d.y, advised_speed=d.advised_speed_mps, valid_until=d.valid_until_s)))
         return out
 
     def effect_time(self, t: float, dt: float) -> float:
@@ -175,12 +208,11 @@ class WorkcellNode:
                       max_accel_mps2=r.max_accel, radius_m=r.radius)
             for r in self._robots.values()
         ]
-        movers = [MoverView(id=o.obstacle_id, t_s=o.t_sim, x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius_m=o.radius)
-                  for o in self._tracks.values()]
         if self.planner is None:
-            self._monitor(t, robots, movers)
+            self._monitor(t, robots, self._movers(None))
             return []
         t_eff = self.effect_time(t, tick.dt_s)
+        movers = self._movers(t_eff)
         decisions = self.planner.decide(robots, movers, t_eff, tick.dt_s)
         out: list[tuple[str, Message]] = []
         for d in decisions:
@@ -209,6 +241,19 @@ class WorkcellNode:
                 indices={k: (v if not math.isnan(v) else math.inf) for k, v in d.c_now.items()},
             )
             out.append((keys.robot_key(self.config.cell, d.robot_id, "subgoal"), sg))
+        return out
+
+    def _movers(self, t_eff: float | None) -> list[MoverView]:
+        """Every vehicle as tracked; one whose route is known moved along it to ``t_eff`` (the
+        planner then extrapolates the others at constant velocity)."""
+        out = []
+        for o in self._tracks.values():
+            spec = self.known_routes.get(o.obstacle_id)
+            if spec is None or t_eff is None:
+                out.append(MoverView(id=o.obstacle_id, t_s=o.t_sim, x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius_m=o.radius))
+                continue
+            x, y, vx, vy = (float(v) for v in predict_along_route(spec, (o.x, o.y), (o.vx, o.vy), t_eff - o.t_sim))
+            out.append(MoverView(id=o.obstacle_id, t_s=t_eff, x=x, y=y, vx=vx, vy=vy, radius_m=o.radius))
         return out
 
     def _record_episode(self, t: float, robot_id: str, target: str | None, c: float | None) -> None:
@@ -252,6 +297,9 @@ class WorkcellNode:
             "subgoals_sent": dict(self.interventions),
             "subgoals_by_obstacle": dict(self.caused_by),
             "intervention_episodes": [ep.as_dict() for ep in self.episodes.episodes],
+            "routes": None if self.routes is None else [p.as_dict() for p in self.routes.plans],
+            "route_stalls": None if self.routes is None else dict(self.routes.stalls),
+            "detours_sent": None if self.routes is None else dict(self.detours),
         }
 
 

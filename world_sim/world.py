@@ -19,6 +19,7 @@ import numpy as np
 
 from cell.geometry import point_segment_distances, unicycle_step
 from cell.motion import obstacle_state
+from cell.routing import Layout, NoRouteError, shortest_route_length
 from cell.scenario import Scenario
 from world_sim.kinematics import clip_command
 from world_sim.recorder import TrajectoryRecorder
@@ -118,6 +119,7 @@ class World:
         self._prev_subgoal = [False] * n
         self._reached_t: list[float | None] = [None] * n
         self.tick = 0
+        self._routes_m: list[float | None] | None = None
         self._refresh()
 
     # ------------------------------------------------------------------ state
@@ -297,12 +299,24 @@ class World:
         """All events so far, in order."""
         return list(self._events)
 
+    def _route_lengths(self) -> list[float | None]:
+        """Shortest collision-free route [m] of each robot through the layout (None: there is
+        none); the straight line on a floor without walls. Computed once."""
+        if self._routes_m is None:
+            s = self.scenario
+            layout = Layout.from_scenario(s) if s.walls or s.machines else None
+            self._routes_m = [math.dist(r.start, r.goal) if layout is None
+                              else _or_none(layout, r.start, r.goal, r.radius_m) for r in self._robots]
+        return self._routes_m
+
     def summary(self) -> dict:
         """Per-robot outcome and metrics plus run totals (a robot still running reports
         ``'running'``)."""
         robots = {}
+        routes = self._route_lengths()
         for i, r in enumerate(self._robots):
             straight = math.dist(r.start, r.goal)  # [m]
+            route = routes[i]
             robots[r.id] = {
                 "outcome": self._status[i],
                 "time_to_goal_s": self._reached_t[i],
@@ -315,7 +329,8 @@ class World:
                 ],
                 "interventions": self._subgoal_ticks[i],
                 "subgoal_episodes": self._episodes[i],
-                "lower_bound_s": straight / r.max_speed_mps,
+                "lower_bound_s": None if route is None else route / r.max_speed_mps,
+                "straight_lower_bound_s": straight / r.max_speed_mps,
             }
         status = self._status
         if "collision" in status:
@@ -328,3 +343,9 @@ class World:
             outcome = "timeout"
         return {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
 
+
+def _or_none(layout: Layout, start: tuple[float, float], goal: tuple[float, float], radius_m: float) -> float | None:
+    try:
+        return shortest_route_length(layout, start, goal, radius_m)
+    except NoRouteError:
+        return None

@@ -1,0 +1,60 @@
+"""Following a held route onboard: progress along it and the look-ahead point to steer at.
+
+The workcell sends a route through the aisles (``protocol.messages.Route``); the agent keeps the
+newest version and, every tick, projects its position onto the route within a window around its
+last progress (so a route that passes the same place twice is not confused) and steers at the
+point ``lookahead_m`` further along. Once that point is past the last corner, it steers at the
+goal itself, exactly as without a route. The sonar avoidance stays in charge of safety; this only
+replaces the direction to the target. Pure numpy, no bus.
+
+    f = RouteFollower.of(route_msg, lookahead_m=1.2)
+    (tx, ty), remaining_m = f.target(x, y)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cell.polyline import cumulative_length, point_at, project
+
+BACKTRACK_M = 0.5  # [m] progress may fall back this far (pushed back by avoidance)
+WINDOW_M = 3.0  # [m] progress searched this far ahead of the last one
+
+
+@dataclass
+class RouteFollower:
+    """One route version being followed."""
+
+    version: int
+    waypoints: np.ndarray  # (N, 2) [m], start first, goal last
+    valid_from_s: float  # [s] sim time from which it steers
+    lookahead_m: float  # [m]
+    cum: np.ndarray = field(init=False)  # (N,) arc length [m]
+    s_m: float = field(init=False, default=0.0)  # [m] progress along the route
+
+    def __post_init__(self) -> None:
+        self.waypoints = np.asarray(self.waypoints, dtype=np.float64).reshape(-1, 2)
+        self.cum = cumulative_length(self.waypoints)
+
+    @classmethod
+    def of(cls, route, lookahead_m: float) -> RouteFollower:  # noqa: ANN001 - a protocol Route
+        """From a ``Route`` message."""
+        return cls(route.version, np.array(route.waypoints, dtype=np.float64), route.valid_from, lookahead_m)
+
+    @property
+    def length_m(self) -> float:
+        return float(self.cum[-1])
+
+    def target(self, x: float, y: float) -> tuple[tuple[float, float], float]:
+        """Update the progress from position (x, y) [m]; return the point to steer at and the
+        route length left to the goal [m]."""
+        self.s_m = project(self.waypoints, self.cum, (x, y), self.s_m - BACKTRACK_M, self.s_m + WINDOW_M)
+        ahead = self.s_m + self.lookahead_m
+        last_corner = float(self.cum[-2]) if len(self.cum) > 2 else 0.0
+        goal = (float(self.waypoints[-1, 0]), float(self.waypoints[-1, 1]))
+        remaining = self.length_m - self.s_m
+        if ahead >= last_corner:
+            return goal, remaining
+        return point_at(self.waypoints, self.cum, ahead), remaining

@@ -1,0 +1,79 @@
+"""Route following onboard: the look-ahead point, the last leg, a held route through a lost link."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from protocol import keys
+from protocol.link import LinkImpairment
+from protocol.messages import RobotReport, Route, TickDone, VelocityCommand
+from robot_agent.route_follow import RouteFollower
+from tests.robot_agent.test_node import CELL, frame, node
+
+L_ROUTE = np.array([[3.0, 0.1], [3.0, 3.0], [6.0, 3.0], [6.0, 7.0]])  # two corners
+
+
+def test_look_ahead_point_then_the_goal_on_the_last_leg() -> None:
+    f = RouteFollower(1, L_ROUTE, 0.0, lookahead_m=1.0)
+    (tx, ty), left = f.target(3.2, 1.0)  # beside the first leg
+    assert (tx, ty) == pytest.approx((3.0, 1.9)) and left == pytest.approx(f.length_m - 0.9)
+    (tx, ty), _ = f.target(3.0, 2.5)  # the look-ahead turns the first corner
+    assert (tx, ty) == pytest.approx((3.5, 3.0))
+    (tx, ty), left = f.target(5.5, 3.0)  # past the last corner within the look-ahead: the goal itself
+    assert (tx, ty) == (6.0, 7.0) and left == pytest.approx(4.5)
+
+
+def test_progress_never_jumps_to_a_later_pass() -> None:
+    u = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]])  # there and back, 1 m apart
+    f = RouteFollower(1, u, 0.0, lookahead_m=0.5)
+    for x in (0.5, 1.0, 1.5):  # pushed towards the way back by avoidance: still on the way out
+        f.target(x, 0.6)
+    assert f.s_m == pytest.approx(1.5)
+
+
+def route(version: int, t: float = 0.0) -> Route:
+    return Route(sender="workcell", t_sim=t, tick=round(t / 0.1), robot_id="amr1", version=version, valid_from=t,
+                 goal=(6.0, 7.0), waypoints=tuple(map(tuple, L_ROUTE)))
+
+
+def bearing(out, x: float, y: float) -> float:
+    cmd = next(m for _, m in out if isinstance(m, VelocityCommand))
+    return cmd.omega
+
+
+def test_agent_follows_a_held_route_through_a_lost_link() -> None:
+    n = node()
+    n.on_message(keys.robot_key(CELL, "amr1", "route"), route(1), 0.0)
+    out = frame(n, 0, workcell=False, x=3.0, y=2.6, theta=math.pi / 2)
+    report = next(m for _, m in out if isinstance(m, RobotReport))
+    assert report.route_version == 1 and n.counters.routes_applied == 1
+    # heading +y just before the first corner: the look-ahead is round the corner to the right
+    assert bearing(out, 3.0, 2.6) < 0.0
+    for k in range(1, 30):  # the link goes silent: nothing more arrives, the route is still held
+        out = frame(n, k, workcell=False, x=3.0, y=2.6, theta=math.pi / 2)
+        assert bearing(out, 3.0, 2.6) < 0.0
+    assert n.counters.route_ticks == 30 and n.counters.routes_received == 1
+
+
+def test_an_older_version_never_replaces_a_newer_one_and_a_lost_route_changes_nothing() -> None:
+    n = node()
+    n.on_message(keys.robot_key(CELL, "amr1", "route"), route(2), 0.0)
+    n.on_message(keys.robot_key(CELL, "amr1", "route"), route(1), 0.0)
+    frame(n, 0, workcell=False)
+    assert n._route is not None and n._route.version == 2
+    lossy = node(downlink=LinkImpairment(loss=1.0, seed=1))
+    lossy.on_message(keys.robot_key(CELL, "amr1", "route"), route(1), 0.0)
+    out = frame(lossy, 0, workcell=False, x=3.0, y=2.6, theta=math.pi / 2)
+    assert lossy._route is None and abs(bearing(out, 3.0, 2.6)) < 0.5  # straight on for the goal
+
+
+def test_lockstep_waits_for_a_route_the_workcell_announced() -> None:
+    n = node()
+    frame(n, 0)
+    n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", tick=0, routes={"amr1": 1}), 0.0)
+    assert frame(n, 1) == []  # TickDone 0 says a route is on its way
+    out = n.on_message(keys.robot_key(CELL, "amr1", "route"), route(1, t=0.0), 0.0)
+    assert any(isinstance(m, VelocityCommand) for _, m in out)

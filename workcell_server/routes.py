@@ -1,0 +1,187 @@
+"""Routes through the cell for every robot, and the stall guard: the workcell's use of the layout.
+
+The paper's workcell computer guides the robot "when it is confronted by a difficult situation
+including the equilibrium state" because it knows the cell. Here it plans each robot's route over
+the layout (``cell.routing``), sends it until the robot's report says it holds that version, and
+watches the robot's progress along it: a robot that gains less than ``min_progress_m`` in
+``window_s`` (a dither at a corner, a circle, a stop) while no avoidance advice is steering it is
+stalled; the workcell re-plans from where the robot is and sends a detour subgoal on the new
+route. Pure logic, no bus: the node turns the returned records into messages.
+
+    routes = RouteManager(layout, RouteConfig())
+    plans, detours = routes.update(t_s, robot_views)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cell.polyline import cumulative_length, point_at, project
+from cell.routing import Layout, NoRouteError, plan_route
+from cell.scenario import Scenario
+
+log = logging.getLogger(__name__)
+
+
+def check_routes(cell: Scenario, layout: Layout | None = None, margin_m: float = 0.0) -> None:
+    """Every robot of ``cell`` has a route from its start to its goal.
+
+    Raises:
+        NoRouteError: One line naming the robot, its goal and the cell.
+    """
+    layout = layout or Layout.from_scenario(cell)
+    for r in cell.robots:
+        goal = r.goal_station or f"({r.goal[0]:g}, {r.goal[1]:g})"
+        try:
+            plan_route(layout, r.start, r.goal, r.radius_m, margin_m)
+        except NoRouteError:
+            raise NoRouteError(f"robot {r.id}: no route from its start ({r.start[0]:g}, {r.start[1]:g}) "
+                               f"to its goal {goal} in {cell.name}") from None
+
+
+@dataclass(frozen=True)
+class RouteConfig:
+    """Route planning and stall guard parameters (SI)."""
+
+    margin_m: float = 0.3  # [m] clearance added to the robot's radius when routing
+    window_s: float = 8.0  # [s] progress window of the stall guard
+    min_progress_m: float = 0.4  # [m] progress along the route expected per window
+    detour_ahead_m: float = 1.5  # [m] the detour subgoal is this far along the new route
+    detour_valid_s: float = 3.0  # [s] validity of a detour subgoal
+    detour_speed_frac: float = 0.6  # advised speed of a detour, fraction of top speed
+    goal_slack_m: float = 0.5  # [m] no stall guard this close to the goal
+
+
+@dataclass(frozen=True)
+class RobotSituation:
+    """What the route guard needs of a robot's latest report."""
+
+    id: str
+    t_s: float  # [s] report time
+    x: float  # [m]
+    y: float  # [m]
+    goal: tuple[float, float]  # [m]
+    radius_m: float
+    max_speed_mps: float
+    route_version: int  # the version the robot holds (0 = none)
+    advised: bool  # a collision-avoidance subgoal steers it now
+    done: bool
+
+
+@dataclass(frozen=True)
+class RoutePlan:
+    """One version of a robot's route."""
+
+    robot_id: str
+    version: int
+    t_s: float  # [s] when it was planned
+    goal: tuple[float, float]
+    waypoints: tuple[tuple[float, float], ...]  # [m]
+    reason: str  # plan | replan | stall
+
+    @property
+    def straight(self) -> bool:
+        """Two points: the straight line to the goal, which the robot drives anyway (never sent)."""
+        return len(self.waypoints) <= 2
+
+    def as_dict(self) -> dict:
+        return {"robot_id": self.robot_id, "version": self.version, "t_s": self.t_s, "reason": self.reason,
+                "waypoints": [list(p) for p in self.waypoints]}
+
+
+@dataclass(frozen=True)
+class Detour:
+    """A subgoal that takes a stalled robot along its new route."""
+
+    robot_id: str
+    x: float  # [m]
+    y: float  # [m]
+    advised_speed_mps: float
+    valid_until_s: float  # [s]
+
+
+@dataclass
+class _Track:
+    """The route guard's state for one robot."""
+
+    plan: RoutePlan
+    pts: np.ndarray
+    cum: np.ndarray
+    s_m: float = 0.0
+    history: deque = field(default_factory=deque)  # (t, s) within the window
+    quiet_until_s: float = -math.inf
+
+
+class RouteManager:
+    """Plans, re-plans and watches the route of every robot (see the module docstring)."""
+
+    def __init__(self, layout: Layout, config: RouteConfig | None = None) -> None:
+        self.layout = layout
+        self.config = config or RouteConfig()
+        self._tracks: dict[str, _Track] = {}
+        self.plans: list[RoutePlan] = []  # every version planned, in order
+        self.stalls: dict[str, int] = {}  # robot id -> stalls detected
+
+    def plan(self, robot_id: str, start: tuple[float, float], goal: tuple[float, float], radius_m: float,
+             t_s: float, reason: str = "plan") -> RoutePlan:
+        """Plan (or re-plan) ``robot_id``'s route; raises NoRouteError naming the robot and goal."""
+        try:
+            route = plan_route(self.layout, start, goal, radius_m, self.config.margin_m)
+        except NoRouteError as exc:
+            raise NoRouteError(f"robot {robot_id}: {exc}") from None
+        old = self._tracks.get(robot_id)
+        plan = RoutePlan(robot_id, 1 if old is None else old.plan.version + 1, t_s, tuple(goal),
+                         tuple((float(x), float(y)) for x, y in route.waypoints), reason)
+        pts = np.asarray(plan.waypoints, dtype=np.float64)
+        self._tracks[robot_id] = _Track(plan, pts, cumulative_length(pts))
+        self.plans.append(plan)
+        return plan
+
+    def update(self, t_s: float, robots: list[RobotSituation]) -> tuple[list[RoutePlan], list[Detour]]:
+        """One round: routes to (re)send (new or not yet held) and detours for stalled robots."""
+        send: list[RoutePlan] = []
+        detours: list[Detour] = []
+        for r in robots:
+            track = self._tracks.get(r.id)
+            if track is None or track.plan.goal != tuple(r.goal):
+                track = self._tracks[r.id] = self._fresh(r, t_s)
+            if not r.done and self._stalled(track, r, t_s):
+                self.stalls[r.id] = self.stalls.get(r.id, 0) + 1
+                self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="stall")
+                track = self._tracks[r.id]
+                track.quiet_until_s = t_s + self.config.window_s
+                detours.append(self._detour(track, r, t_s))
+                log.info("t=%.1f s: %s stalled; re-planned (version %d), detour", t_s, r.id, track.plan.version)
+            if not r.done and not track.plan.straight and r.route_version < track.plan.version:
+                send.append(track.plan)
+        return send, detours
+
+    def _fresh(self, r: RobotSituation, t_s: float) -> _Track:
+        self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s)
+        return self._tracks[r.id]
+
+    def _stalled(self, track: _Track, r: RobotSituation, t_s: float) -> bool:
+        """Progress along the route over the window below the minimum (not near the goal, not
+        while avoidance advice steers it, not right after a detour)."""
+        cfg = self.config
+        track.s_m = project(track.pts, track.cum, (r.x, r.y), track.s_m - 1.0, track.s_m + 3.0)
+        track.history.append((t_s, track.s_m))
+        while track.history and track.history[0][0] < t_s - cfg.window_s:
+            track.history.popleft()
+        near_goal = math.dist((r.x, r.y), r.goal) < cfg.goal_slack_m
+        if r.advised or near_goal or t_s < track.quiet_until_s:
+            track.history.clear()
+            track.history.append((t_s, track.s_m))
+            return False
+        t0, s0 = track.history[0]
+        return t_s - t0 >= cfg.window_s - 1e-9 and max(s for _, s in track.history) - s0 < cfg.min_progress_m
+
+    def _detour(self, track: _Track, r: RobotSituation, t_s: float) -> Detour:
+        cfg = self.config
+        x, y = point_at(track.pts, track.cum, min(cfg.detour_ahead_m, float(track.cum[-1])))
+        return Detour(r.id, x, y, cfg.detour_speed_frac * r.max_speed_mps, t_s + cfg.detour_valid_s)
