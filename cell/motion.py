@@ -19,12 +19,22 @@ import numpy as np
 
 from cell.scenario import ObstacleSpec
 
-__all__ = ["obstacle_state", "obstacle_states"]
+__all__ = ["obstacle_state", "obstacle_states", "traversal"]
 
 
 @lru_cache(maxsize=256)
-def _path(spec: ObstacleSpec) -> tuple[np.ndarray, np.ndarray, float]:
-    """Traversal polyline ``(P, 2)``, cumulative arc length ``(P,)`` [m] and cycle length [m]."""
+def traversal(spec: ObstacleSpec) -> tuple[np.ndarray, np.ndarray, float]:
+    """The polyline a waypoint obstacle traverses in one cycle, by arc length.
+
+    ``loop`` closes back to the first waypoint; ``patrol`` goes to the last waypoint and back.
+    The arrays are cached and shared, so they are read-only.
+
+    Args:
+        spec: Obstacle with ``waypoints``.
+
+    Returns:
+        Points ``(P, 2)`` [m], cumulative arc length ``(P,)`` [m] and cycle length [m].
+    """
     pts = np.asarray(spec.waypoints, dtype=np.float64)
     if spec.repeat == "loop":
         pts = np.vstack((pts, pts[:1]))
@@ -32,6 +42,8 @@ def _path(spec: ObstacleSpec) -> tuple[np.ndarray, np.ndarray, float]:
         pts = np.vstack((pts, pts[-2::-1]))
     seg_len = np.hypot(*np.diff(pts, axis=0).T)
     cum = np.concatenate(([0.0], np.cumsum(seg_len)))
+    pts.flags.writeable = False
+    cum.flags.writeable = False
     return pts, cum, float(cum[-1])
 
 
@@ -50,7 +62,7 @@ def obstacle_state(spec: ObstacleSpec, t_s: float) -> tuple[float, float, float,
         vx = spec.speed_mps * math.cos(spec.heading_rad)
         vy = spec.speed_mps * math.sin(spec.heading_rad)
         return spec.start[0] + vx * t_s, spec.start[1] + vy * t_s, vx, vy
-    pts, cum, total = _path(spec)
+    pts, cum, total = traversal(spec)
     s = spec.speed_mps * max(t_s, 0.0)  # [m] distance travelled
     if total <= 0.0:
         return float(pts[0, 0]), float(pts[0, 1]), 0.0, 0.0
