@@ -1,0 +1,122 @@
+"""Where a vehicle on a known waypoint route will be: localize an observed track, follow the route.
+
+The route is the obstacle's traversal polyline (:func:`cell.motion.traversal`): ``loop`` closes
+back to the first waypoint, ``patrol`` goes to the last waypoint and back, ``once`` stops at the
+end. An observed track ``(x, y)`` [m] with velocity ``(vx, vy)`` [m/s] is placed at the arc
+length of the nearest route point among the segments whose direction agrees with the velocity
+(the way out and the way back of a patrol pass the same points; the velocity says which pass).
+A stopped track (speed below :data:`STOPPED_SPEED_MPS`) is placed at the nearest point of the
+whole route, last pass first, so a ``once`` vehicle standing at its end is at the end. From there
+the vehicle is assumed to move on at the spec's speed, as :func:`cell.motion.obstacle_state` moves
+it, so a track observed at its true state predicts the true future state. Whether the route is
+known to the caller (``route_known``) is the caller's decision.
+
+Example:
+    s_m = localize(spec, (2.1, 0.4), (0.5, 0.0))  # [m] arc length on the traversal
+    x, y, vx, vy = predict(spec, (2.1, 0.4), (0.5, 0.0), np.arange(1, 31) * 0.1)  # (30,) each
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from cell.motion import traversal
+from cell.scenario import ObstacleSpec
+
+__all__ = ["STOPPED_SPEED_MPS", "localize", "predict"]
+
+STOPPED_SPEED_MPS = 1e-6  # [m/s] an observed speed below this carries no direction
+LENGTH_EPS_M = 1e-12  # [m] segments shorter than this are skipped
+
+
+def _route(spec: ObstacleSpec) -> tuple[np.ndarray, np.ndarray, float]:
+    if spec.waypoints is None:
+        raise ValueError(f"obstacle {spec.id!r}: no waypoint route to predict along")
+    return traversal(spec)
+
+
+def localize(spec: ObstacleSpec, track_xy: Sequence[float], track_v: Sequence[float]) -> float:
+    """Arc length [m] on the traversal polyline where an observed vehicle is.
+
+    Args:
+        spec: Obstacle with ``waypoints``.
+        track_xy: Observed position ``(x, y)`` [m]; it may be off the route.
+        track_v: Observed velocity ``(vx, vy)`` [m/s].
+
+    Returns:
+        ``s`` in ``[0, cycle length]`` [m]: the nearest route point among segments whose
+        direction agrees with the velocity (all segments if the track is stopped or none agree).
+
+    Raises:
+        ValueError: ``spec`` has no waypoints.
+    """
+    pts, cum, _ = _route(spec)
+    a, e = pts[:-1], np.diff(pts, axis=0)
+    seg_m = np.diff(cum)
+    p, v = np.asarray(track_xy, dtype=np.float64), np.asarray(track_v, dtype=np.float64)
+    u = np.einsum("ij,ij->i", p - a, e) / np.where(seg_m > LENGTH_EPS_M, seg_m**2, 1.0)
+    u = np.clip(u, 0.0, 1.0)
+    dist_m = np.hypot(*(a + u[:, None] * e - p).T)
+    usable = seg_m > LENGTH_EPS_M
+    if np.hypot(*v) >= STOPPED_SPEED_MPS:
+        agrees = usable & (e @ v > 0.0)
+        usable = agrees if agrees.any() else usable
+    if not usable.any():  # a route of no length
+        return 0.0
+    dist_m = np.where(usable, dist_m, np.inf)
+    i = len(dist_m) - 1 - int(np.argmin(dist_m[::-1]))  # ties: the later pass
+    return float(cum[i] + u[i] * seg_m[i])
+
+
+def _state_at(spec: ObstacleSpec, s_m: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(x, y, vx, vy)`` arrays at cycle arc lengths ``s_m`` (the formulas of obstacle_state)."""
+    pts, cum, total = _route(spec)
+    if total <= 0.0:
+        zero = np.zeros_like(s_m)
+        return zero + pts[0, 0], zero + pts[0, 1], zero, zero.copy()
+    stopped = np.zeros(s_m.shape, dtype=bool)
+    if spec.repeat == "once":
+        stopped = s_m >= total
+        s_m = np.minimum(s_m, total)
+    else:
+        s_m = np.fmod(s_m, total)
+    i = np.clip(np.searchsorted(cum, s_m, side="right") - 1, 0, len(cum) - 2)
+    a, b = pts[i], pts[i + 1]
+    length = cum[i + 1] - cum[i]
+    stopped |= length <= 0.0
+    safe = np.where(stopped, 1.0, length)
+    frac = np.where(stopped, 0.0, (s_m - cum[i]) / safe)
+    x = np.where(stopped & (s_m >= total), pts[-1, 0], a[:, 0] + frac * (b[:, 0] - a[:, 0]))
+    y = np.where(stopped & (s_m >= total), pts[-1, 1], a[:, 1] + frac * (b[:, 1] - a[:, 1]))
+    vx = np.where(stopped, 0.0, spec.speed_mps * (b[:, 0] - a[:, 0]) / safe)
+    vy = np.where(stopped, 0.0, spec.speed_mps * (b[:, 1] - a[:, 1]) / safe)
+    return x, y, vx, vy
+
+
+def predict(spec: ObstacleSpec, track_xy: Sequence[float], track_v: Sequence[float],
+            dt_s: float | np.ndarray) -> tuple:
+    """Predicted state of a vehicle on its known route ``dt_s`` after an observation.
+
+    The vehicle is localized (:func:`localize`) and moved on along the traversal at
+    ``spec.speed_mps``: it turns at corners, reverses at a patrol's ends, wraps round a loop and
+    stops (velocity 0) at the end of a ``once`` route.
+
+    Args:
+        spec: Obstacle with ``waypoints``.
+        track_xy: Observed position ``(x, y)`` [m].
+        track_v: Observed velocity ``(vx, vy)`` [m/s].
+        dt_s: Look-ahead [s] >= 0, a scalar or an array (any shape).
+
+    Returns:
+        ``(x, y, vx, vy)`` [m, m, m/s, m/s]: floats for a scalar ``dt_s``, else arrays of its shape.
+
+    Raises:
+        ValueError: ``spec`` has no waypoints.
+    """
+    s0_m = localize(spec, track_xy, track_v)
+    dt = np.asarray(dt_s, dtype=np.float64)
+    s_m = s0_m + spec.speed_mps * np.maximum(dt.ravel(), 0.0)
+    out = tuple(c.reshape(dt.shape) for c in _state_at(spec, s_m))
+    return tuple(float(c) for c in out) if dt.ndim == 0 else out
