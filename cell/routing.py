@@ -1,0 +1,254 @@
+"""Routes for a disc robot through the cell layout: a visibility graph over inflated obstacles.
+
+The obstacles (wall polylines, machine polygons) are inflated by ``radius + margin`` with mitre
+joins (limit :data:`MITRE_LIMIT`) and square wall ends: few vertices, and the inflation contains
+the round one, so a route outside it keeps at least ``radius + margin`` from everything (more at
+corners). Nodes are the convex corners of the inflated outline pushed :data:`NODE_OFFSET_M` out
+into free space; two nodes are joined when the segment is tangent to the outline at both ends and
+does not touch the inflation. A* with the Euclidean heuristic finds the shortest route.
+
+End points inside the inflation (a station 0.4 m from a machine face when ``radius + margin`` is
+0.55 m): the end point is joined by a straight connector to the nearest point of free space; the
+connector may not touch a wall or machine. It keeps the clearance the end point has, growing
+away from the nearest obstacle. If no route exists with the margin, margin 0 is tried (a narrow
+aisle) before :class:`NoRouteError`. No smoothing is done after the search: the margin alone
+keeps the route off corners. Points are ``(N, 2)`` float64 rows [m].
+
+Example:
+    layout = Layout.from_scenario(scenario)
+    route = plan_route(layout, robot.start, robot.goal, robot.radius_m)  # route.waypoints (N, 2)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import networkx as nx
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.base import BaseGeometry
+from shapely.ops import nearest_points
+
+from cell.scenario import Scenario
+
+__all__ = [
+    "DEFAULT_MARGIN_M",
+    "Layout",
+    "NoRouteError",
+    "PlannedRoute",
+    "plan_route",
+    "shortest_route_length",
+]
+
+DEFAULT_MARGIN_M = 0.2  # [m] clearance beyond the robot radius the route keeps where it can
+MITRE_LIMIT = 2.0  # mitre length / inflation distance before a sharp corner is bevelled
+NODE_OFFSET_M = 1e-3  # [m] nodes sit this far outside the inflation
+CONVEX_EPS = 1e-12  # [m^2] cross product below which a ring vertex is not a convex corner
+START, GOAL = -1, -2  # graph node ids of the end points
+
+
+class NoRouteError(ValueError):
+    """No collision-free route between two points; the message names both."""
+
+
+@dataclass(frozen=True)
+class PlannedRoute:
+    """A route: ``waypoints`` ``(N, 2)`` [m], start first and goal last."""
+
+    waypoints: np.ndarray  # (N, 2) [m]
+    length_m: float  # [m]
+    margin_m: float  # [m] the margin the route keeps (the requested one, or 0 after fallback)
+
+
+@dataclass(frozen=True)
+class _Visibility:
+    """The visibility graph of one inflation distance, shared by every query on a layout."""
+
+    region: BaseGeometry  # inflated obstacles (prepared)
+    boundary: BaseGeometry  # its outline
+    nodes: np.ndarray  # (K, 2) [m] convex corners just outside the region
+    graph: nx.Graph  # nodes 0..K-1, edge weight = length [m]
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The static obstacles of a cell: wall polylines and machine polygons [m]."""
+
+    walls: tuple[LineString, ...]
+    machines: tuple[Polygon, ...]
+    _graphs: dict[float, _Visibility] = field(default_factory=dict, compare=False, repr=False)
+
+    @classmethod
+    def from_geometry(cls, walls: Sequence[Sequence[Sequence[float]]] = (),
+                      machines: Sequence[Sequence[Sequence[float]]] = ()) -> Layout:
+        """A layout from wall polylines and machine outlines (vertices not repeated) [m]."""
+        return cls(tuple(LineString(w) for w in walls), tuple(Polygon(m) for m in machines))
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> Layout:
+        """The walls and machine blocks of ``scenario``."""
+        return cls.from_geometry(scenario.walls, [m.polygon for m in scenario.machines])
+
+    @cached_property
+    def obstacles(self) -> BaseGeometry:
+        """Every wall and machine as one geometry."""
+        return shapely.union_all([*self.walls, *self.machines])
+
+    def visibility(self, clearance_m: float) -> _Visibility:
+        """The visibility graph for a disc of radius ``clearance_m`` (built once, then cached)."""
+        key = round(float(clearance_m), 12)
+        if key not in self._graphs:
+            self._graphs[key] = _build_visibility(self, key)
+        return self._graphs[key]
+
+
+def _inflate(layout: Layout, clearance_m: float) -> BaseGeometry:
+    shapes = np.array([*layout.walls, *layout.machines], dtype=object)
+    if len(shapes) == 0:
+        return Polygon()
+    grown = shapely.buffer(shapes, clearance_m, cap_style="square", join_style="mitre",
+                           mitre_limit=MITRE_LIMIT)
+    return shapely.union_all(grown)
+
+
+def _convex_corners(outline: BaseGeometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Convex corners ``(K, 2)`` of an outline's rings with their ring neighbours before/after."""
+    polygons = shapely.get_parts(shapely.orient_polygons(outline))  # exteriors CCW, holes CW
+    found = []
+    for ring in shapely.get_rings(polygons):
+        c = shapely.get_coordinates(ring)[:-1]
+        before, after = np.roll(c, 1, axis=0), np.roll(c, -1, axis=0)
+        turn = _cross(c - before, after - c)
+        keep = turn > CONVEX_EPS  # obstacle on the left: a left turn is a convex corner
+        found.append((c[keep], before[keep], after[keep]))
+    if not found:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
+    return tuple(np.vstack(part) for part in zip(*found, strict=True))  # type: ignore[return-value]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _clear(region: BaseGeometry, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(M,)`` True where the segment a[k] -> b[k] does not touch ``region``."""
+    if len(a) == 0:
+        return np.zeros(0, dtype=bool)
+    return ~shapely.intersects(region, shapely.linestrings(np.stack((a, b), axis=1)))
+
+
+def _tangent(p: np.ndarray, before: np.ndarray, after: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """True where the line p -> q leaves both ring neighbours of p on one side (a tangent)."""
+    d = q - p
+    return _cross(d, before - p) * _cross(d, after - p) >= 0.0
+
+
+def _build_visibility(layout: Layout, clearance_m: float) -> _Visibility:
+    region = _inflate(layout, clearance_m)
+    shapely.prepare(region)
+    outline = shapely.buffer(region, NODE_OFFSET_M, join_style="mitre", mitre_limit=MITRE_LIMIT)
+    nodes, before, after = _convex_corners(outline)
+    i, j = np.triu_indices(len(nodes), k=1)
+    useful = (_tangent(nodes[i], before[i], after[i], nodes[j])
+              & _tangent(nodes[j], before[j], after[j], nodes[i]))
+    i, j = i[useful], j[useful]
+    ok = _clear(region, nodes[i], nodes[j])
+    i, j = i[ok], j[ok]
+    graph = nx.Graph()
+    graph.add_nodes_from(range(len(nodes)))
+    graph.add_weighted_edges_from(zip(i.tolist(), j.tolist(), np.hypot(*(nodes[j] - nodes[i]).T).tolist(),
+                                      strict=True))
+    return _Visibility(region, region.boundary, nodes, graph)
+
+
+def _entry(layout: Layout, vis: _Visibility, p: np.ndarray) -> np.ndarray | None:
+    """``p`` if it is in free space, else the nearest free point a clear connector reaches."""
+    if not vis.region.intersects(Point(p)):
+        return p
+    if vis.boundary.is_empty:
+        return None
+    q = np.asarray(nearest_points(vis.boundary, Point(p))[0].coords[0])
+    away = q - p
+    n = float(np.hypot(*away))
+    if n <= 0.0:
+        return None
+    q = q + away / n * NODE_OFFSET_M
+    if vis.region.intersects(Point(q)) or layout.obstacles.intersects(LineString([p, q])):
+        return None
+    return q
+
+
+def _search(layout: Layout, start: np.ndarray, goal: np.ndarray, clearance_m: float) -> np.ndarray | None:
+    """Waypoints ``(N, 2)`` of the shortest route keeping ``clearance_m``, or None."""
+    vis = layout.visibility(clearance_m)
+    a, b = _entry(layout, vis, start), _entry(layout, vis, goal)
+    if a is None or b is None:
+        return None
+    if _clear(vis.region, a[None], b[None])[0]:
+        middle = [a, b]
+    else:
+        middle = _graph_path(vis, a, b)
+        if middle is None:
+            return None
+    pts = np.vstack([start, *middle, goal])
+    keep = np.concatenate(([True], np.hypot(*np.diff(pts, axis=0).T) > 0.0))
+    return pts[keep]
+
+
+def _graph_path(vis: _Visibility, a: np.ndarray, b: np.ndarray) -> list[np.ndarray] | None:
+    graph = vis.graph.copy()
+    coords = {k: vis.nodes[k] for k in range(len(vis.nodes))} | {START: a, GOAL: b}
+    for end, p in ((START, a), (GOAL, b)):
+        near = np.broadcast_to(p, vis.nodes.shape)
+        seen = np.flatnonzero(_clear(vis.region, near, vis.nodes))
+        dist = np.hypot(*(vis.nodes[seen] - p).T)
+        graph.add_weighted_edges_from((end, int(k), float(d)) for k, d in zip(seen, dist, strict=True))
+    try:
+        ids = nx.astar_path(graph, START, GOAL, weight="weight",
+                            heuristic=lambda u, v: float(np.hypot(*(coords[u] - coords[v]))))
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return None
+    return [coords[k] for k in ids]
+
+
+def _fmt(p: np.ndarray) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f})"
+
+
+def plan_route(layout: Layout, start: Sequence[float], goal: Sequence[float], radius_m: float,
+               margin_m: float = DEFAULT_MARGIN_M) -> PlannedRoute:
+    """The shortest route for a disc robot that keeps ``radius_m + margin_m`` where it can.
+
+    Args:
+        layout: Walls and machines.
+        start: Start point ``(x, y)`` [m].
+        goal: Goal point ``(x, y)`` [m].
+        radius_m: Robot radius [m].
+        margin_m: Extra clearance [m]; if no route keeps it, margin 0 is tried.
+
+    Returns:
+        The route, its length and the margin it keeps.
+
+    Raises:
+        NoRouteError: No route even with margin 0 (the message names start and goal).
+    """
+    s, g = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+    for margin in dict.fromkeys((float(margin_m), 0.0)):
+        pts = _search(layout, s, g, radius_m + margin)
+        if pts is not None:
+            return PlannedRoute(pts, float(np.hypot(*np.diff(pts, axis=0).T).sum()), margin)
+    raise NoRouteError(f"no route from {_fmt(s)} to {_fmt(g)} for a robot of radius {radius_m} m "
+                       f"(tried margins {margin_m} m and 0 m)")
+
+
+def shortest_route_length(layout: Layout, start: Sequence[float], goal: Sequence[float],
+                          radius_m: float) -> float:
+    """Length [m] of the shortest route with margin 0: a run takes at least this / top speed.
+
+    Raises:
+        NoRouteError: No route at all.
+    """
+    return plan_route(layout, start, goal, radius_m, margin_m=0.0).length_m
