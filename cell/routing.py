@@ -39,6 +39,7 @@ __all__ = [
     "Layout",
     "NoRouteError",
     "PlannedRoute",
+    "VisibilityGraph",
     "plan_route",
     "shortest_route_length",
 ]
@@ -64,7 +65,7 @@ class PlannedRoute:
 
 
 @dataclass(frozen=True)
-class _Visibility:
+class VisibilityGraph:
     """The visibility graph of one inflation distance, shared by every query on a layout."""
 
     region: BaseGeometry  # inflated obstacles (prepared)
@@ -79,7 +80,8 @@ class Layout:
 
     walls: tuple[LineString, ...]
     machines: tuple[Polygon, ...]
-    _graphs: dict[float, _Visibility] = field(default_factory=dict, compare=False, repr=False)
+    _graphs: dict[float, VisibilityGraph] = field(default_factory=dict, init=False, compare=False,
+                                                  repr=False)  # clearance [m] -> graph
 
     @classmethod
     def from_geometry(cls, walls: Sequence[Sequence[Sequence[float]]] = (),
@@ -97,7 +99,7 @@ class Layout:
         """Every wall and machine as one geometry."""
         return shapely.union_all([*self.walls, *self.machines])
 
-    def visibility(self, clearance_m: float) -> _Visibility:
+    def visibility(self, clearance_m: float) -> VisibilityGraph:
         """The visibility graph for a disc of radius ``clearance_m`` (built once, then cached)."""
         key = round(float(clearance_m), 12)
         if key not in self._graphs:
@@ -146,7 +148,7 @@ def _tangent(p: np.ndarray, before: np.ndarray, after: np.ndarray, q: np.ndarray
     return _cross(d, before - p) * _cross(d, after - p) >= 0.0
 
 
-def _build_visibility(layout: Layout, clearance_m: float) -> _Visibility:
+def _build_visibility(layout: Layout, clearance_m: float) -> VisibilityGraph:
     region = _inflate(layout, clearance_m)
     shapely.prepare(region)
     outline = shapely.buffer(region, NODE_OFFSET_M, join_style="mitre", mitre_limit=MITRE_LIMIT)
@@ -161,10 +163,10 @@ def _build_visibility(layout: Layout, clearance_m: float) -> _Visibility:
     graph.add_nodes_from(range(len(nodes)))
     graph.add_weighted_edges_from(zip(i.tolist(), j.tolist(), np.hypot(*(nodes[j] - nodes[i]).T).tolist(),
                                       strict=True))
-    return _Visibility(region, region.boundary, nodes, graph)
+    return VisibilityGraph(region, region.boundary, nodes, graph)
 
 
-def _entry(layout: Layout, vis: _Visibility, p: np.ndarray) -> np.ndarray | None:
+def _entry(layout: Layout, vis: VisibilityGraph, p: np.ndarray) -> np.ndarray | None:
     """``p`` if it is in free space, else the nearest free point a clear connector reaches."""
     if not vis.region.intersects(Point(p)):
         return p
@@ -198,7 +200,7 @@ def _search(layout: Layout, start: np.ndarray, goal: np.ndarray, clearance_m: fl
     return pts[keep]
 
 
-def _graph_path(vis: _Visibility, a: np.ndarray, b: np.ndarray) -> list[np.ndarray] | None:
+def _graph_path(vis: VisibilityGraph, a: np.ndarray, b: np.ndarray) -> list[np.ndarray] | None:
     graph = vis.graph.copy()
     coords = {k: vis.nodes[k] for k in range(len(vis.nodes))} | {START: a, GOAL: b}
     for end, p in ((START, a), (GOAL, b)):
