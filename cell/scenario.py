@@ -1,6 +1,6 @@
 """Scenario files: YAML (metres, degrees, seconds) validated once into frozen SI models.
 
-The file schema (version 1) is the pydantic ``_*File`` models below, with unknown fields
+The file schema (versions 1 and 2) is the pydantic ``_*File`` models below, with unknown fields
 forbidden; :func:`scenario_from_dict` converts a validated file into :class:`Scenario`
 (radians, SI names). Any problem raises :class:`ScenarioError` with a one-line message
 ``<file>: <field path>: <what is wrong>``.

@@ -24,7 +24,7 @@ def test_three_terminals_by_hand(procs, tmp_path) -> None:
         if "waiting for" in line:
             break
     agent = procs.start("-m", "robot_agent", "table1", "--planner", "direct", "--connect", ep, "--out", str(tmp_path))
-    cell = procs.start("-m", "workcell_server", "--connect", ep, "--out", str(tmp_path))
+    cell = procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", ep, "--out", str(tmp_path))
     world.communicate(timeout=60)
     assert world.returncode == 0  # table1 reached with the workcell's help
     for p in (agent, cell):  # both end by themselves on the final tick
@@ -69,7 +69,8 @@ def test_agent_survives_garbage_on_the_bus(procs, hub, tmp_path) -> None:
 @pytest.mark.parametrize("which", ["world_sim", "robot_agent", "workcell_server"])
 def test_signals_end_each_process_within_2_s(procs, hub, which, sig) -> None:
     alive = hub.alive_queue(keys.alive_pattern("cell1"))
-    argv = {"world_sim": ["table1"], "robot_agent": ["table1", "--planner", "direct"], "workcell_server": []}[which]
+    argv = {"world_sim": ["table1"], "robot_agent": ["table1", "--planner", "direct"],
+            "workcell_server": ["--cell-file", "table1"]}[which]
     role = {"world_sim": "world", "robot_agent": "agent", "workcell_server": "workcell"}[which]
     beats = hub.queue(f"fms/cell1/heartbeat/{role}/*")
     p = procs.start("-m", which, *argv, "--connect", hub.endpoint)

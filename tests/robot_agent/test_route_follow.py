@@ -19,7 +19,7 @@ L_ROUTE = np.array([[3.0, 0.1], [3.0, 3.0], [6.0, 3.0], [6.0, 7.0]])  # two corn
 def test_look_ahead_point_then_the_goal_on_the_last_leg() -> None:
     f = RouteFollower(1, L_ROUTE, 0.0, lookahead_m=1.0)
     (tx, ty), left = f.target(3.2, 1.0)  # beside the first leg
-    assert (tx, ty) == pytest.approx((3.0, 1.9)) and left == pytest.approx(f.length_m - 0.9)
+    assert (tx, ty) == pytest.approx((3.0, 2.0)) and left == pytest.approx(f.length_m - 0.9)
     (tx, ty), _ = f.target(3.0, 2.5)  # the look-ahead turns the first corner
     assert (tx, ty) == pytest.approx((3.5, 3.0))
     (tx, ty), left = f.target(5.5, 3.0)  # past the last corner within the look-ahead: the goal itself

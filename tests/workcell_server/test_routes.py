@@ -1,0 +1,75 @@
+"""The workcell's route guard: plans, re-sends until held, the stall detector, start-up checks."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cell.routing import Layout, NoRouteError
+from cell.scenario import load_scenario
+from workcell_server.routes import RobotSituation, RouteConfig, RouteManager, check_routes
+
+WALL = Layout.from_geometry(walls=[[(2.0, -3.0), (2.0, 3.0)]])  # a wall across the straight line
+GOAL = (4.0, 0.0)
+
+
+def situation(t: float, x: float, y: float = 0.0, held: int = 0, advised: bool = False) -> RobotSituation:
+    return RobotSituation(id="amr1", t_s=t, x=x, y=y, goal=GOAL, radius_m=0.25, max_speed_mps=0.4,
+                          route_version=held, advised=advised, done=False)
+
+
+def test_a_route_round_the_wall_is_sent_until_the_robot_holds_it() -> None:
+    rm = RouteManager(WALL)
+    plans, detours = rm.update(0.0, [situation(0.0, 0.0)])
+    assert len(plans) == 1 and plans[0].version == 1 and len(plans[0].waypoints) > 2 and detours == []
+    assert plans[0].waypoints[0] == (0.0, 0.0) and plans[0].waypoints[-1] == GOAL
+    assert abs(max(y for _, y in plans[0].waypoints)) > 3.0 or abs(min(y for _, y in plans[0].waypoints)) > 3.0
+    again, _ = rm.update(0.1, [situation(0.1, 0.04)])
+    assert again == plans  # not held yet: sent again
+    held, _ = rm.update(0.2, [situation(0.2, 0.08, held=1)])
+    assert held == []
+
+
+def test_a_straight_route_is_never_sent() -> None:
+    plans, _ = RouteManager(Layout.from_geometry()).update(0.0, [situation(0.0, 0.0)])
+    assert plans == []
+
+
+def test_stall_detector_catches_a_dither_and_sends_a_detour() -> None:
+    cfg = RouteConfig(window_s=4.0, min_progress_m=0.4)
+    rm = RouteManager(WALL, cfg)
+    t, stalled_at = 0.0, None
+    for k in range(120):  # dithering: +-5 cm about the same point for 12 s
+        t = k * 0.1
+        plans, detours = rm.update(t, [situation(t, 0.5 + 0.05 * math.sin(k), held=1)])
+        if detours and stalled_at is None:
+            stalled_at = t
+            assert plans and plans[0].reason == "stall" and plans[0].version == 2
+            d = detours[0]
+            assert d.valid_until_s == pytest.approx(t + cfg.detour_valid_s)
+            assert d.advised_speed_mps == pytest.approx(cfg.detour_speed_frac * 0.4)
+    assert stalled_at == pytest.approx(cfg.window_s, abs=0.11)
+    assert rm.stalls["amr1"] >= 2  # it dithers on after the quiet period: guided again
+
+
+def test_no_stall_while_moving_or_while_avoidance_steers_it() -> None:
+    rm = RouteManager(WALL, RouteConfig(window_s=2.0))
+    plan = rm.update(0.0, [situation(0.0, 0.0)])[0][0]
+    (x0, y0), (x1, y1) = plan.waypoints[0], plan.waypoints[1]
+    ux, uy = (x1 - x0) / math.dist((x0, y0), (x1, y1)), (y1 - y0) / math.dist((x0, y0), (x1, y1))
+    for k in range(1, 60):
+        rm.update(k * 0.1, [situation(k * 0.1, 0.0, held=1, advised=True)])  # waiting on advice
+    for k in range(60, 100):  # 0.3 m/s along its first leg
+        d = 0.03 * (k - 60)
+        rm.update(k * 0.1, [situation(k * 0.1, x0 + d * ux, y0 + d * uy, held=1)])
+    assert rm.stalls == {}
+
+
+def test_unreachable_goal_is_an_error_naming_robot_and_goal() -> None:
+    cell = load_scenario("table1")
+    check_routes(cell)  # open floor
+    boxed = Layout.from_geometry(walls=[[(6.5, 6.5), (7.5, 6.5), (7.5, 7.5), (6.5, 7.5), (6.5, 6.5)]])
+    with pytest.raises(NoRouteError, match=r"robot amr1: no route from its start \(3, 0.1\) to its goal \(3, 7\)"):
+        check_routes(cell, Layout.from_geometry(walls=[[(2.0, 6.5), (4.0, 6.5), (4.0, 7.5), (2.0, 7.5), (2.0, 6.5)]]))
+    check_routes(cell, boxed)  # a box elsewhere does not matter
