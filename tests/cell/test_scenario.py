@@ -18,7 +18,7 @@ from cell.scenario import (
 
 SHIPPED = {
     "table1", "u_trap", "corridor_door", "zigzag", "cluttered_room",
-    "crossing", "head_on", "crossing_both_sides", "patrol_corridor",
+    "crossing", "head_on", "crossing_both_sides", "patrol_corridor", "shop_floor",
 }  # fmt: skip
 
 
