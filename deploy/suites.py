@@ -1,4 +1,5 @@
-"""Generated scenario suites: ``random-N`` is N seeded scenarios on a ~10 x 10 m floor.
+"""Generated scenario suites: ``random-N`` is N seeded scenarios on a ~10 x 10 m floor;
+``fms-N`` and ``fms-static-N`` are shop floors (:mod:`deploy.fms_suite`).
 
 Scenario ``i`` depends only on ``i`` (a numpy Generator seeded with ``[SUITE_SEED, i]``), so
 ``random-50`` is the first 50 of ``random-200`` and every file can be rebuilt. Each has one robot
@@ -9,6 +10,7 @@ clutter beside the path. Every scenario is validated through ``scenario_from_dic
 in file units (degrees) with ``scenario_to_yaml_dict``, so ``deploy run FILE`` replays it.
 
     paths = write_suite("random-200", Path("runs/sweep"))   # runs/sweep/scenarios/random-0000.yaml ...
+    paths = write_suite("fms-static-20", Path("runs/s"))    # runs/s/scenarios/fms-static-0000.yaml ...
     scenario = scenario_from_dict(random_scenario(7))
 """
 
@@ -23,6 +25,7 @@ import numpy as np
 import yaml
 
 from cell.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
+from deploy.fms_suite import FMS_RE, generate_fms_suite
 
 SUITE_SEED = 20240  # the suite's fixed root seed
 SUITE_RE = re.compile(r"^random-(\d+)$")
@@ -49,8 +52,8 @@ DIGITS = 3  # rounding of generated lengths [m] and speeds [m/s]
 
 
 def is_suite(name: str) -> bool:
-    """Whether ``name`` names a generated suite (``random-N``)."""
-    return SUITE_RE.match(name) is not None
+    """Whether ``name`` names a generated suite (``random-N``, ``fms-N``, ``fms-static-N``)."""
+    return SUITE_RE.match(name) is not None or FMS_RE.match(name) is not None
 
 
 def suite_size(name: str) -> int:
@@ -173,12 +176,14 @@ def random_scenario(index: int, root_seed: int = SUITE_SEED) -> dict[str, Any]:
 
 
 def generate_suite(name: str) -> list[Scenario]:
-    """The validated scenarios of suite ``name`` (``random-N``)."""
+    """The validated scenarios of suite ``name`` (``random-N``, ``fms-N``, ``fms-static-N``)."""
+    if FMS_RE.match(name):
+        return generate_fms_suite(name)
     return [scenario_from_dict(random_scenario(i), source=f"{name}[{i}]") for i in range(suite_size(name))]
 
 
 def write_suite(name: str, out_dir: str | Path) -> list[Path]:
-    """Write suite ``name`` as ``out_dir/scenarios/random-0000.yaml`` ...; returns the paths.
+    """Write suite ``name`` as ``out_dir/scenarios/<name-prefix>-0000.yaml`` ...; returns the paths.
 
     An existing file with the same content is left alone, so a resumed sweep sees the same files.
     """

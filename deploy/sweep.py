@@ -102,7 +102,7 @@ def add_sweep_parser(sub: Any) -> None:
     """Add the ``sweep`` subcommand to an argparse subparsers object."""
     s = sub.add_parser("sweep", help="run every scenario x planner x latency x loss x seed combination")
     s.add_argument("target", help=f"shipped scenario ({', '.join(list_scenarios())}), a YAML path, a comma list "
-                                  "of them, or a suite random-N")
+                                  "of them, or a suite random-N, fms-N or fms-static-N")
     s.add_argument("--latency-ms", default="0", help="comma-separated one-way latencies [ms] (default 0)")
     s.add_argument("--loss", default="0", help="comma-separated loss probabilities (default 0)")
     s.add_argument("--seeds", type=int, default=1, help="seeds 0..N-1 per combination (default 1)")
