@@ -381,7 +381,8 @@ def head_on(rng: np.random.Generator, ctx: Context, vid: str) -> dict[str, Any] 
     radius = _r(rng.uniform(0.25, 0.4))
     ax = _axis(u)
     lane = meet.copy()
-    lane[1 - ax] = _lateral(_band(ctx.layout, 1 - ax, a[1 - ax]), radius, rng.uniform(0.6, 1.0) * u[ax])
+    right = u[ax] if ax == 0 else -u[ax]  # the side of its right hand (it drives along -u)
+    lane[1 - ax] = _lateral(_band(ctx.layout, 1 - ax, a[1 - ax]), radius, rng.uniform(0.6, 1.0) * right)
     fit = _approach(ctx, lane, -u, rng.uniform(0.2, 0.45), _meet_time(rng, ctx, meet), radius, 0.15)
     if fit is None:
         return None
