@@ -177,7 +177,8 @@ class Route:
         for a, b in self.legs():
             seg = float(np.linalg.norm(b - a))
             t = float(np.dot(q - a, (b - a) / seg))
-            if abs(np.cross(b - a, q - a)) / seg < 1e-6 and -1e-9 <= t <= seg + 1e-9:
+            off = (b - a)[0] * (q - a)[1] - (b - a)[1] * (q - a)[0]  # [m^2] 2-D cross product
+            if abs(off) / seg < 1e-6 and -1e-9 <= t <= seg + 1e-9:
                 return _time_s(s + t, self.v_max_mps) + CORNER_S * corners
             s, corners = s + seg, corners + 1
         raise ValueError(f"point {q.tolist()} is not on the route")
