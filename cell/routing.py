@@ -254,3 +254,25 @@ def shortest_route_length(layout: Layout, start: Sequence[float], goal: Sequence
         NoRouteError: No route at all.
     """
     return plan_route(layout, start, goal, radius_m, margin_m=0.0).length_m
+
+
+def free_reach(layout: Layout, start: Sequence[float], end: Sequence[float], clearance_m: float,
+               steps: int = 16) -> tuple[float, float] | None:
+    """The farthest point of the segment start -> end that a disc of radius ``clearance_m`` can
+    reach from ``start`` in a straight line without touching a wall or machine (``end`` itself
+    when the whole segment is free; None when not even the first step is).
+
+    Example: an avoidance subgoal that would take the robot into a machine is pulled back to
+    where the straight way to it still has room.
+    """
+    a, b = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64)
+    if not layout.walls and not layout.machines:
+        return float(b[0]), float(b[1])
+    region = layout.visibility(clearance_m).region
+    u = np.linspace(0.0, 1.0, steps + 1)[1:]
+    pts = a[None, :] + u[:, None] * (b - a)[None, :]
+    hits = shapely.intersects(region, shapely.linestrings(np.stack([np.repeat(a[None, :], steps, 0), pts], 1)))
+    if not hits.any():
+        return float(b[0]), float(b[1])
+    first = int(np.argmax(hits))
+    return None if first == 0 else (float(pts[first - 1, 0]), float(pts[first - 1, 1]))

@@ -75,7 +75,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not args.no_map and (out / "trajectory.csv").exists():
         draw_map(scenario, read_trajectory(out / "trajectory.csv"), out / "map.png",
                  collisions=[c.model_dump() for c in summary.collisions],
-                 episodes=[e.model_dump() for e in summary.intervention_episodes or []])
+                 episodes=[e.model_dump() for e in summary.intervention_episodes or []],
+                 routes=[r.model_dump() for r in summary.routes or []])
     print(format_summary(summary))
     print(f"  results in {out}/ (summary.json, trajectory.csv{', map.png' if not args.no_map else ''}, logs/)")
     if result.recording is not None:

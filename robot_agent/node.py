@@ -21,6 +21,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from cell.geometry import wrap_angle
 from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment
 from protocol.messages import (
@@ -40,6 +41,7 @@ log = logging.getLogger(__name__)
 STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
 BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
 ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
+ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
 
 
 class PlannerLike(Protocol):
@@ -283,19 +285,23 @@ class AgentNode:
         """The planner's command toward the subgoal, else along the held route, else to the goal."""
         robot = self.config.robot
         goal_distance = math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y)
+        cap = None
         if subgoal is not None:
-            target = (subgoal.x, subgoal.y)
+            target, cap = (subgoal.x, subgoal.y), subgoal.advised_speed
         elif self._route is not None and t >= self._route.valid_from_s:
+            # the route is advice like a subgoal: tracked crisply at top speed, the sonar avoidance
+            # bending it and the braking and goal laws bounding the speed
             target, goal_distance = self._route.target(state.x, state.y)
+            err = wrap_angle(math.atan2(target[1] - state.y, target[0] - state.x) - state.theta)
+            # turn towards it before driving off: full speed within ROUTE_TURN_FIRST_RAD / 2, none beyond
+            cap = robot.max_speed_mps * min(1.0, max(0.0, 2.0 - 2.0 * abs(err) / ROUTE_TURN_FIRST_RAD))
             self.counters.route_ticks += 1
         else:
             target = robot.goal
         assert self._scan is not None
         out = self.planner.step(
             np.asarray(self._scan.ranges, dtype=float), (state.x, state.y, state.theta), target,
-            robot.max_speed_mps, robot.max_turn_rate_radps,
-            speed_cap_mps=subgoal.advised_speed if subgoal is not None else None,
-            goal_distance_m=goal_distance,
+            robot.max_speed_mps, robot.max_turn_rate_radps, speed_cap_mps=cap, goal_distance_m=goal_distance,
         )
         return float(out.v_mps), float(out.omega_radps), out.pattern
 

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from cell.route_prediction import predict as predict_along_route
+from cell.routing import free_reach
 from cell.scenario import ObstacleSpec
 from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
@@ -33,6 +34,7 @@ from workcell_server.views import MoverView, RobotView
 
 log = logging.getLogger(__name__)
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
+SUBGOAL_CLEARANCE_M = 0.05  # [m] beyond the robot's radius: an avoidance subgoal never leads into a wall
 
 
 @dataclass(frozen=True)
@@ -220,8 +222,10 @@ class WorkcellNode:
                 m = self.min_index.setdefault(oid, MinIndex())
                 if c < m.c_s:
                     m.c_s, m.t_s, m.robot_id = float(c), t, d.robot_id
-            active = self._robots[d.robot_id].mode != "done"
-            fire = d.triggered and d.subgoal is not None and active
+            rep = self._robots[d.robot_id]
+            subgoal = d.subgoal if self.routes is None or d.subgoal is None else free_reach(
+                self.routes.layout, (rep.x, rep.y), d.subgoal, rep.radius + SUBGOAL_CLEARANCE_M)
+            fire = d.triggered and subgoal is not None and rep.mode != "done"
             if fire:
                 self._record_episode(t, d.robot_id, d.target_id, d.c_now.get(d.target_id) if d.target_id else None)
             elif self._triggered.get(d.robot_id, False):
@@ -229,13 +233,13 @@ class WorkcellNode:
             self._triggered[d.robot_id] = fire
             if not fire:
                 continue
-            assert d.subgoal is not None and d.valid_until_s is not None
+            assert subgoal is not None and d.valid_until_s is not None
             self.interventions[d.robot_id] = self.interventions.get(d.robot_id, 0) + 1
             if d.target_id:
                 self.caused_by[d.target_id] = self.caused_by.get(d.target_id, 0) + 1
             sg = Subgoal(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=d.robot_id,
-                tick=tick.tick, x=d.subgoal[0], y=d.subgoal[1], advised_speed=max(0.0, d.advised_speed_mps or 0.0),
+                tick=tick.tick, x=subgoal[0], y=subgoal[1], advised_speed=max(0.0, d.advised_speed_mps or 0.0),
                 valid_until=d.valid_until_s, target_id=d.target_id,
                 c_min=d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf,
                 indices={k: (v if not math.isnan(v) else math.inf) for k, v in d.c_now.items()},
