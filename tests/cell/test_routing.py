@@ -163,3 +163,14 @@ def test_routes_on_random_layouts_keep_their_clearance() -> None:
         assert _clearance(layout, route.waypoints) >= RADIUS_M + route.margin_m
         assert shortest_route_length(layout, start, goal, RADIUS_M) <= route.length_m + 1e-9
     assert planned >= 8
+
+
+def test_free_reach_pulls_a_point_back_to_where_the_way_has_room() -> None:
+    from cell.routing import free_reach
+
+    wall = Layout.from_geometry(walls=[[(2.0, -3.0), (2.0, 3.0)]])
+    assert free_reach(wall, (0.0, 0.0), (0.0, 4.0), 0.3) == (0.0, 4.0)  # parallel to the wall: all free
+    x, y = free_reach(wall, (0.0, 0.0), (4.0, 0.0), 0.3)
+    assert y == 0.0 and 1.25 <= x <= 1.7  # stops short of the wall by the clearance
+    assert free_reach(wall, (1.75, 0.0), (4.0, 0.0), 0.3) is None  # no room even for the first step
+    assert free_reach(Layout.from_geometry(), (0.0, 0.0), (4.0, 0.0), 0.3) == (4.0, 0.0)

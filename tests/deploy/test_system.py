@@ -182,3 +182,21 @@ def test_inprocess_and_processes_write_the_same_summary(procs, tmp_path, name) -
     assert _comparable(a) == _comparable(b)
     assert a["ticks"] > 100 and a["interventions"] > 0  # a real run with advice over the link
     assert (tmp_path / "i" / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+
+
+def test_unreachable_goal_exits_2_naming_robot_and_goal(procs, tmp_path) -> None:
+    import yaml
+
+    from cell.scenario import load_scenario, scenario_to_yaml_dict
+
+    d = scenario_to_yaml_dict(load_scenario("shop_floor"))
+    goal = d["robots"][0]["goal"]
+    port = next(s for s in d["stations"] if s["id"] == goal)
+    x, y = port["pose"][:2]
+    d["walls"].append([[x - 0.6, y - 0.6], [x + 0.6, y - 0.6], [x + 0.6, y + 0.6], [x - 0.6, y + 0.6], [x - 0.6, y - 0.6]])
+    bad = tmp_path / "boxed.yaml"
+    bad.write_text(yaml.safe_dump(d))
+    code, text = run_deploy(procs, str(bad), "--out", str(tmp_path / "o"))
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert code == 2 and len(lines) == 1, text
+    assert f"robot {d['robots'][0]['id']}" in lines[0] and goal in lines[0] and "no route" in lines[0]
