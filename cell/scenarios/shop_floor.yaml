@@ -87,7 +87,7 @@ obstacles:
     radius: 0.5
   - id: operator
     kind: person
-    route_known: false                               # people are not tracked by the workcell
+    route_known: false                               # the workcell sees only its track
     waypoints: [[11.3, 4.3], [11.3, 5.9]]            # shuttles between the lathe m2 and the washer m5
     repeat: patrol
     speed: 0.4
