@@ -200,3 +200,17 @@ def test_unreachable_goal_exits_2_naming_robot_and_goal(procs, tmp_path) -> None
     lines = [ln for ln in text.splitlines() if ln.strip()]
     assert code == 2 and len(lines) == 1, text
     assert f"robot {d['robots'][0]['id']}" in lines[0] and goal in lines[0] and "no route" in lines[0]
+
+
+def test_shop_floor_routes_the_robot_through_the_aisles(procs, tmp_path) -> None:
+    """The workcell plans the route over the layout and the agent holds it; the map draws it."""
+    out = tmp_path / "sf"
+    code, text = run_deploy(procs, "shop_floor", "--out", str(out))
+    assert code in (0, 3, 4), text
+    s = summary(out)
+    first = s["routes"][0]
+    assert first["robot_id"] == "amr1" and first["version"] == 1 and len(first["waypoints"]) >= 3
+    assert s["lower_bound_s"] > s["straight_lower_bound_s"]  # the straight line crosses a machine
+    agent = json.loads((out / "agent-amr1.json").read_text())
+    assert agent["routes_applied"] >= 1 and agent["route_ticks"] > 100
+    assert (out / "map.png").stat().st_size > 10_000
