@@ -100,13 +100,14 @@ def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> Workce
         flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[where]
         raise ValueError(f"{flag}: {problem}") from None
     node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
-    planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config)
     if args.workcell_knows != "tracks" and cell is None:
         if not args.cell_file:
             raise ValueError(f"--workcell-knows {args.workcell_knows} needs --cell-file (or --workcell-knows tracks)")
         cell = load_scenario(args.cell_file)
     known = {o.id: o for o in cell.obstacles if o.route_known} if cell and args.workcell_knows == "layout+routes" else {}
-    return WorkcellNode(node_conf, planner, routes=build_routes(args, cell), known_routes=known)
+    routes = build_routes(args, cell)
+    planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known)
+    return WorkcellNode(node_conf, planner, routes=routes, known_routes=known)
 
 
 def report(node: WorkcellNode, transport: TransportCounters, strategy: str) -> dict[str, Any]:

@@ -142,6 +142,11 @@ class RouteManager:
         self.plans.append(plan)
         return plan
 
+    def route_points(self, robot_id: str) -> np.ndarray | None:
+        """The (N, 2) waypoints [m] of ``robot_id``'s current route, None before it has one."""
+        track = self._tracks.get(robot_id)
+        return None if track is None else track.pts
+
     def update(self, t_s: float, robots: list[RobotSituation]) -> tuple[list[RoutePlan], list[Detour]]:
         """One round: routes to (re)send (new or not yet held) and detours for stalled robots."""
         send: list[RoutePlan] = []

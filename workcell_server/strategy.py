@@ -7,27 +7,37 @@
 from __future__ import annotations
 
 from workcell_server.planner import WorkcellPlanner
+from workcell_server.routes import RouteManager
+from workcell_server.spacetime import SpacetimeConfig, SpacetimePlanner
 from workcell_server.vo import VOConfig, VOPlanner
 
-STRATEGIES = ("paper", "vo")  # the paper's collision-index search, or the velocity-obstacle baseline
+STRATEGIES = ("paper", "vo", "spacetime")  # the paper's search, the VO baseline, space-time along the route
 DEFAULT_STRATEGY = "paper"
 
 
 class StrategyPlanner:
     """Builds the planner of ``strategy`` on the first decision, once the world's dt is known."""
 
-    def __init__(self, config, strategy: str = DEFAULT_STRATEGY, vo_config: VOConfig | None = None) -> None:
+    def __init__(self, config, strategy: str = DEFAULT_STRATEGY, vo_config: VOConfig | None = None,
+                 routes: RouteManager | None = None, known_routes: dict | None = None,
+                 spacetime: SpacetimeConfig | None = None) -> None:
         if strategy not in STRATEGIES:
             raise ValueError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
         self.config = config
         self.strategy = strategy
         self.vo_config = vo_config or VOConfig()
-        self._planners: dict[float, WorkcellPlanner | VOPlanner] = {}
+        self.routes, self.known_routes = routes, known_routes or {}
+        self.spacetime = spacetime or SpacetimeConfig()
+        self._planners: dict[float, WorkcellPlanner | VOPlanner | SpacetimePlanner] = {}
 
     def decide(self, robots, movers, t_effect_s, dt_s):
         planner = self._planners.get(dt_s)
         if planner is None:
-            planner = (WorkcellPlanner(self.config, dt_s) if self.strategy == "paper"
-                       else VOPlanner(self.config, dt_s, self.vo_config))
+            if self.strategy == "paper":
+                planner = WorkcellPlanner(self.config, dt_s)
+            elif self.strategy == "vo":
+                planner = VOPlanner(self.config, dt_s, self.vo_config)
+            else:
+                planner = SpacetimePlanner(self.config, dt_s, self.spacetime, self.routes, self.known_routes)
             self._planners[dt_s] = planner
         return planner.decide(robots, movers, t_effect_s)

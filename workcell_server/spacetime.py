@@ -1,0 +1,273 @@
+"""Space-time planning along the route: the workcell lets a vehicle pass instead of turning away.
+
+A path-velocity search in the manner of sampling MPC, vectorized over candidates x horizon steps
+x vehicles. Every candidate keeps to the robot's route (the workcell's, or the straight line to
+the goal) with a lateral offset (pull aside, keep to one side of the aisle) and a speed fraction
+(go on, slow down, wait); it is rolled out over ``horizon_s`` with the robot's acceleration limit
+and the offset reached smoothly, and checked against every other agent's predicted future (a
+known route followed along it, corners and patrol reversals included; a track at constant
+velocity) with the true radii plus a clearance margin, and against the walls and machines. The
+cost is the progress lost, the offset and the speed change, and a penalty that is larger the
+sooner a candidate touches something. When the nominal candidate (on the route, top speed) is
+clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
+its path with its speed as the advised speed.
+
+Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
+only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
+state-time lattice is more than an aisle needs. Along a known route the question is mostly
+*when* and *on which side*, which a small (offset x speed) sample answers exactly over a few
+seconds, in well under a millisecond per robot.
+
+    planner = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(), routes, known_routes)
+    decisions = planner.decide(robot_views, mover_views, t_effect_s=12.3)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from pydantic import BaseModel, ConfigDict, Field
+
+from cell.polyline import cumulative_length, project
+from cell.route_prediction import predict as predict_along_route
+from cell.scenario import ObstacleSpec
+from workcell_server.collision_index import collision_index_xy
+from workcell_server.config import WorkcellConfig
+from workcell_server.predict import Prediction, predict_agents
+from workcell_server.routes import RouteManager
+from workcell_server.views import Decision, MoverView, RobotView
+from workcell_server.vo import time_to_contact
+
+NEVER_S = math.inf
+
+
+class SpacetimeConfig(BaseModel):
+    """Parameters of the space-time search (SI)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    horizon_s: float = Field(6.0, gt=0.0)  # [s] roll-out length
+    step_s: float = Field(0.2, gt=0.0)  # [s] roll-out step
+    offsets_m: tuple[float, ...] = (-0.8, -0.5, -0.25, 0.0, 0.25, 0.5, 0.8)  # [m] lateral, + = left
+    speed_fracs: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the top speed
+    margin_m: float = Field(0.25, ge=0.0)  # [m] kept between boundaries, robot and vehicle
+    wall_margin_m: float = Field(0.05, ge=0.0)  # [m] kept from walls and machines
+    lateral_slope: float = Field(0.8, gt=0.0)  # lateral offset change per metre of progress (about 40 deg)
+    lookahead_m: float = Field(1.0, gt=0.0)  # [m] the subgoal is this far along the candidate
+    valid_s: float = Field(1.0, gt=0.0)  # [s] validity of a subgoal (re-sent while needed)
+    w_offset: float = Field(0.3, ge=0.0)  # cost per metre of offset
+    w_speed: float = Field(0.2, ge=0.0)  # cost per unit of speed-fraction change
+    w_contact: float = Field(100.0, ge=0.0)  # cost per metre-second of penetration, weighted to the sooner
+    w_switch: float = Field(1.0, ge=0.0)  # cost of passing on the other side than last chosen
+    spread_mps: float = Field(0.1, ge=0.0)  # [m/s] growth of the margin of a vehicle without a known route
+    spread_of_speed: float = Field(0.5, ge=0.0)  # ... plus this fraction of its speed per second
+    spread_max_m: float = Field(0.4, ge=0.0)  # [m] ... up to this much
+    terminal_s: float = Field(4.0, ge=0.0)  # [s] at the horizon, a contact sooner than this at constant
+    w_terminal: float = Field(50.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
+
+
+@dataclass(frozen=True)
+class _Path:
+    """A robot's route as arrays: points (P, 2), arc length (P,), unit directions (P-1, 2)."""
+
+    pts: np.ndarray
+    cum: np.ndarray
+    dirs: np.ndarray
+
+    @classmethod
+    def of(cls, pts: np.ndarray) -> _Path:
+        pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        cum = cumulative_length(pts)
+        seg = np.diff(pts, axis=0)
+        n = np.hypot(seg[:, 0], seg[:, 1])
+        dirs = np.where(n[:, None] > 1e-12, seg / np.where(n > 1e-12, n, 1.0)[:, None], 0.0)
+        return cls(pts, cum, dirs)
+
+    def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points (..., 2) and left normals (..., 2) at arc lengths ``s`` (clamped to the ends)."""
+        s = np.clip(s, 0.0, self.cum[-1])
+        xy = np.stack([np.interp(s, self.cum, self.pts[:, 0]), np.interp(s, self.cum, self.pts[:, 1])], -1)
+        i = np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.dirs) - 1)
+        d = self.dirs[i]
+        return xy, np.stack([-d[..., 1], d[..., 0]], -1)
+
+
+class SpacetimePlanner:
+    """The space-time decision rule with the interface of ``WorkcellPlanner`` (see the module)."""
+
+    def __init__(self, config: WorkcellConfig, dt_s: float, st: SpacetimeConfig | None = None,
+                 routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None) -> None:
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s}")
+        self.config, self.dt_s = config, float(dt_s)
+        self.st = st or SpacetimeConfig()
+        self.routes = routes
+        self.known = known_routes or {}
+        self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
+        self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
+
+    def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
+        """One planning round; one Decision per robot, in input order."""
+        if not robots:
+            return []
+        pred = predict_agents(robots, movers, t_effect_s)
+        fut_x, fut_y = self._futures(pred, movers)
+        return [self._one(k, r, pred, fut_x, fut_y, t_effect_s) for k, r in enumerate(robots)]
+
+    def _futures(self, pred: Prediction, movers: Sequence[MoverView]) -> tuple[np.ndarray, np.ndarray]:
+        """(A, N) predicted positions of every agent: known routes along them, the rest straight."""
+        fx = pred.x[:, None] + pred.vx[:, None] * self._t[None, :]
+        fy = pred.y[:, None] + pred.vy[:, None] * self._t[None, :]
+        for j, m in enumerate(movers):
+            spec = self.known.get(m.id)
+            if spec is not None:
+                x, y, _, _ = predict_along_route(spec, (pred.x[j], pred.y[j]), (pred.vx[j], pred.vy[j]), self._t)
+                fx[j], fy[j] = x, y
+        return fx, fy
+
+    def _route(self, robot: RobotView, x: float, y: float) -> _Path:
+        pts = self.routes.route_points(robot.id) if self.routes is not None else None
+        if pts is None:
+            pts = np.array([[x, y], list(robot.goal)], dtype=np.float64)
+        return _Path.of(pts)
+
+    def _one(self, k: int, robot: RobotView, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
+             t_eff: float) -> Decision:
+        me = int(pred.robot_rows[k])
+        x, y, v = float(pred.x[me]), float(pred.y[me]), float(pred.v[me])
+        others = np.array([j for j in range(len(pred.ids)) if j != me], dtype=int)
+        c_now = self._indices(pred, me, others)
+        mover_age = {pred.ids[j]: float(pred.age_s[j]) for j in others}
+        path = self._route(robot, x, y)
+        px, py = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions
+        contact, depth, who = self._contacts(px, py, pred, me, others, fut_x, fut_y, robot.radius_m)
+        cost = self._cost(path, robot, px, py, depth, v, self._side.get(robot.id, 0.0))
+        nominal = self._nominal_index()
+        base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
+        if contact[nominal] == NEVER_S:
+            self._side.pop(robot.id, None)
+            return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
+                            subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)
+        best = int(np.argmin(cost))
+        frac = self.st.speed_fracs[best % len(self.st.speed_fracs)]
+        offset = self.st.offsets_m[best // len(self.st.speed_fracs)]
+        if offset != 0.0:
+            self._side[robot.id] = math.copysign(1.0, offset)
+        sub = self._subgoal(px[best], py[best], path, x, y)
+        return Decision(triggered=True, target_id=who, v_mps=frac * robot.max_speed_mps, omega_radps=0.0,
+                        cost=float(cost[best]), subgoal=sub, advised_speed_mps=frac * robot.max_speed_mps,
+                        valid_until_s=t_eff + self.st.valid_s, fallback=bool(contact[best] < NEVER_S), **base)
+
+    def _nominal_index(self) -> int:
+        o = self.st.offsets_m.index(0.0) if 0.0 in self.st.offsets_m else 0
+        f = self.st.speed_fracs.index(max(self.st.speed_fracs))
+        return o * len(self.st.speed_fracs) + f
+
+    def _rollout(self, path: _Path, robot: RobotView, x: float, y: float, v: float) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate positions (K, N), K = offsets x speeds (offset-major)."""
+        st, t = self.st, self._t
+        s0 = project(path.pts, path.cum, (x, y))
+        p0, n0 = path.at(np.array(s0))
+        e0 = float(np.dot(np.array([x, y]) - p0, n0))  # signed lateral offset now
+        vt = np.array(st.speed_fracs) * robot.max_speed_mps  # (F,) target speeds
+        a = robot.max_accel_mps2 or math.inf
+        speeds = vt[:, None] + (v - vt[:, None]) * np.clip(1.0 - a * t[None, :] / np.maximum(
+            np.abs(v - vt[:, None]), 1e-9), 0.0, 1.0)  # (F, N) accel-limited
+        ds = speeds * st.step_s  # (F, N) [m] forward progress per step
+        s = s0 + np.cumsum(ds, axis=1)  # (F, N)
+        # the lateral offset moves towards its target no faster than lateral_slope x forward
+        # progress: a unicycle cannot step sideways, so a waiting candidate stays where it is
+        off = np.array(st.offsets_m)[:, None]  # (O, 1)
+        e = np.empty((len(st.offsets_m), len(st.speed_fracs), len(t)))
+        cur = np.full((len(st.offsets_m), len(st.speed_fracs)), e0)
+        for n in range(len(t)):
+            step = st.lateral_slope * ds[None, :, n]
+            cur = cur + np.clip(off - cur, -step, step)
+            e[:, :, n] = cur
+        pts, nrm = path.at(s)  # (F, N, 2)
+        pos = pts[None, :, :, :] + e[..., None] * nrm[None, :, :, :]  # (O, F, N, 2)
+        pos = pos.reshape(-1, len(t), 2)
+        return pos[..., 0], pos[..., 1]
+
+    def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, me: int, others: np.ndarray,
+                  fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray, str | None]:
+        """Per candidate: the first contact time [s] (inf: none) and the time-weighted penetration
+        [m s] (how deep and how soon it would touch); and who the nominal candidate meets first."""
+        st, t = self.st, self._t
+        pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration at each step
+        who: str | None = None
+        if others.size:
+            dx = px[:, :, None] - fut_x[others].T[None, :, :]
+            dy = py[:, :, None] - fut_y[others].T[None, :, :]
+            speed = np.hypot(pred.vx[others], pred.vy[others])
+            spread = np.where([pred.ids[j] in self.known for j in others], 0.0,
+                              st.spread_mps + st.spread_of_speed * speed)  # it may turn or stop
+            margin = st.margin_m + np.minimum(spread[None, None, :] * t[None, :, None], st.spread_max_m)
+            gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
+            pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
+            nom = gap[self._nominal_index()] < 0.0
+            if nom.any():
+                n_first = int(np.argmax(nom.any(axis=1)))
+                who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
+        if self.routes is not None and (self.routes.layout.walls or self.routes.layout.machines):
+            pts = shapely.points(px.ravel(), py.ravel())
+            clear = shapely.distance(self.routes.layout.obstacles, pts).reshape(px.shape)
+            wall_pen = np.maximum(radius_m + st.wall_margin_m - clear, 0.0)
+            pen = np.maximum(pen, wall_pen)
+            if who is None and (wall_pen[self._nominal_index()] > 0.0).any():
+                who = "wall"
+        hit = pen > 0.0
+        first = np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
+        weight = 1.0 - t / st.horizon_s + 0.05  # sooner counts more
+        depth = (pen * weight[None, :]).sum(axis=1) * st.step_s
+        if others.size and st.terminal_s > 0.0:
+            depth = depth + self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
+        return first, depth, who
+
+    def _terminal(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
+                  fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> np.ndarray:
+        """Cost of each candidate's end state: how soon it would touch someone if everyone held
+        their velocity from the horizon on (a candidate that waits in a vehicle's way pays here)."""
+        st = self.st
+        rv = np.stack([px[:, -1] - px[:, -2], py[:, -1] - py[:, -2]], -1) / st.step_s  # (K, 2)
+        ov = np.stack([fut_x[others, -1] - fut_x[others, -2], fut_y[others, -1] - fut_y[others, -2]], -1) / st.step_s
+        rel = np.stack([fut_x[others, -1], fut_y[others, -1]], -1)[None] - np.stack([px[:, -1], py[:, -1]], -1)[:, None]
+        ttc = time_to_contact(rel, rv[:, None, :] - ov[None, :, :], radius_m + pred.radius_m[others] + st.margin_m)
+        soon = np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
+        return st.w_terminal * soon * st.step_s
+
+    def _cost(self, path: _Path, robot: RobotView, px: np.ndarray, py: np.ndarray, depth: np.ndarray,
+              v: float, side: float) -> np.ndarray:
+        st = self.st
+        n_f = len(st.speed_fracs)
+        s_end = np.array([project(path.pts, path.cum, (px[k, -1], py[k, -1])) for k in range(px.shape[0])])
+        lost = (path.cum[-1] - s_end)  # [m] route left at the horizon
+        off = np.abs(np.repeat(np.array(st.offsets_m), n_f))
+        frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
+        change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
+        offsets = np.repeat(np.array(st.offsets_m), n_f)
+        switch = (side != 0.0) & (offsets * side < 0.0)
+        return lost + st.w_offset * off + st.w_speed * change + st.w_contact * depth + st.w_switch * switch
+
+    def _subgoal(self, cx: np.ndarray, cy: np.ndarray, path: _Path, x: float, y: float) -> tuple[float, float]:
+        """A point on the candidate ``lookahead_m`` away (the route ahead when it stands still)."""
+        d = np.hypot(cx - x, cy - y)
+        far = np.flatnonzero(d >= self.st.lookahead_m)
+        if far.size:
+            return float(cx[far[0]]), float(cy[far[0]])
+        s = project(path.pts, path.cum, (x, y))
+        ahead, _ = path.at(np.array(s + self.st.lookahead_m))
+        return float(ahead[0]), float(ahead[1])
+
+    @staticmethod
+    def _indices(pred: Prediction, me: int, others: np.ndarray) -> dict[str, float]:
+        """The paper's C_j for the record (min collision index per vehicle in summary.json)."""
+        if not others.size:
+            return {}
+        c = collision_index_xy(pred.x[others] - pred.x[me], pred.y[others] - pred.y[me],
+                               pred.vx[me] - pred.vx[others], pred.vy[me] - pred.vy[others])
+        return {pred.ids[j]: float(cj) for j, cj in zip(others.tolist(), c.tolist(), strict=True)}
