@@ -1,8 +1,10 @@
-"""Benchmark: one WorkcellPlanner.decide() for R robots x M movers (not a test).
+"""Benchmark: one decide() of the paper's planner and of the space-time one for R robots x M movers
+(not a test).
 
 Robots and movers are placed at random (seeded) in a square whose side grows with sqrt(R),
 movers biased to lie near robots and head towards them, so most robots trigger a search.
-Prints the median wall time [ms] per decide() for 1x4, 10x50 and 50x200 side by side.
+Prints the median wall time [ms] per decide() for 1x5, 10x50 and 50x200 side by side (the space-time
+planner on an open floor, its routes the straight line to each goal).
 
     /tmp/venv/bin/python benchmarks/bench_workcell.py
     /tmp/venv/bin/python benchmarks/bench_workcell.py --repeats 50 --horizon 3
@@ -18,10 +20,11 @@ import numpy as np
 
 from workcell_server.config import load_workcell_config
 from workcell_server.planner import WorkcellPlanner
+from workcell_server.spacetime import SpacetimeConfig, SpacetimePlanner
 from workcell_server.views import MoverView, RobotView
 
 DT_S = 0.1  # [s]
-SIZES = ((1, 4), (10, 50), (50, 200))
+SIZES = ((1, 5), (10, 50), (50, 200))
 
 
 def make_views(n_robots: int, n_movers: int, seed: int) -> tuple[list, list]:
@@ -67,17 +70,31 @@ def bench(
     return 1e3 * float(np.median(times)), triggered
 
 
+def bench_spacetime(n_robots: int, n_movers: int, repeats: int) -> tuple[float, int]:
+    """Median SpacetimePlanner.decide() time [ms] and the robots it advised."""
+    planner = SpacetimePlanner(load_workcell_config(), DT_S, SpacetimeConfig())
+    robots, movers = make_views(n_robots, n_movers, seed=n_robots * 1000 + n_movers)
+    advised = sum(d.triggered for d in planner.decide(robots, movers, 0.0))  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        planner.decide(robots, movers, 0.0)
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times)), advised
+
+
 def main(repeats: int, horizon: int) -> None:
     cfg = load_workcell_config()
     print(f"decide() median over {repeats} runs, grid {cfg.speed_grid_size}x"
           f"{cfg.turn_grid_size}, horizon {horizon}")
     print(f"{'robots x movers':>16} {'triggered':>10} {'ms (pruned)':>12} {'ms (all)':>9} "
-          f"{'ratio':>6}")
+          f"{'ratio':>6} {'space-time advised':>19} {'ms':>7}")
     for n_r, n_m in SIZES:
         ms, trig = bench(n_r, n_m, repeats, horizon, prune=True)
         ms_all, _ = bench(n_r, n_m, repeats, horizon, prune=False)
+        ms_st, adv = bench_spacetime(n_r, n_m, repeats)
         print(f"{f'{n_r} x {n_m}':>16} {f'{trig}/{n_r}':>10} {ms:12.2f} {ms_all:9.2f} "
-              f"{ms_all / ms:6.1f}")
+              f"{ms_all / ms:6.1f} {f'{adv}/{n_r}':>19} {ms_st:7.2f}")
 
 
 if __name__ == "__main__":

@@ -143,9 +143,9 @@ class SpacetimePlanner:
         c_now = self._indices(pred, me, others)
         mover_age = {pred.ids[j]: float(pred.age_s[j]) for j in others}
         path = self._route(robot, x, y)
-        px, py = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions
+        px, py, s_end = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
         contact, depth, who = self._contacts(px, py, pred, me, others, fut_x, fut_y, robot.radius_m)
-        cost = self._cost(path, robot, px, py, depth, v, self._side.get(robot.id, 0.0))
+        cost = self._cost(path, robot, s_end, depth, v, self._side.get(robot.id, 0.0))
         nominal = self._nominal_index()
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         if contact[nominal] == NEVER_S:
@@ -167,8 +167,10 @@ class SpacetimePlanner:
         f = self.st.speed_fracs.index(max(self.st.speed_fracs))
         return o * len(self.st.speed_fracs) + f
 
-    def _rollout(self, path: _Path, robot: RobotView, x: float, y: float, v: float) -> tuple[np.ndarray, np.ndarray]:
-        """Candidate positions (K, N), K = offsets x speeds (offset-major)."""
+    def _rollout(self, path: _Path, robot: RobotView, x: float, y: float, v: float
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Candidate positions (K, N), K = offsets x speeds (offset-major), and each one's arc
+        length along the route at the horizon (K,)."""
         st, t = self.st, self._t
         s0 = project(path.pts, path.cum, (x, y))
         p0, n0 = path.at(np.array(s0))
@@ -191,7 +193,8 @@ class SpacetimePlanner:
         pts, nrm = path.at(s)  # (F, N, 2)
         pos = pts[None, :, :, :] + e[..., None] * nrm[None, :, :, :]  # (O, F, N, 2)
         pos = pos.reshape(-1, len(t), 2)
-        return pos[..., 0], pos[..., 1]
+        s_end = np.tile(np.minimum(s[:, -1], path.cum[-1]), len(st.offsets_m))
+        return pos[..., 0], pos[..., 1], s_end
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, me: int, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray, str | None]:
@@ -240,12 +243,11 @@ class SpacetimePlanner:
         soon = np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
         return st.w_terminal * soon * st.step_s
 
-    def _cost(self, path: _Path, robot: RobotView, px: np.ndarray, py: np.ndarray, depth: np.ndarray,
+    def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, depth: np.ndarray,
               v: float, side: float) -> np.ndarray:
         st = self.st
         n_f = len(st.speed_fracs)
-        s_end = np.array([project(path.pts, path.cum, (px[k, -1], py[k, -1])) for k in range(px.shape[0])])
-        lost = (path.cum[-1] - s_end)  # [m] route left at the horizon
+        lost = path.cum[-1] - s_end  # [m] route left at the horizon
         off = np.abs(np.repeat(np.array(st.offsets_m), n_f))
         frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
