@@ -61,6 +61,11 @@ def bench(
     cfg = load_workcell_config().model_copy(update={"horizon": horizon})
     planner = WorkcellPlanner(cfg, DT_S, prune=prune)
     robots, movers = make_views(n_robots, n_movers, seed=n_robots * 1000 + n_movers)
+    return _median_ms(planner, robots, movers, repeats)
+
+
+def _median_ms(planner, robots: list, movers: list, repeats: int) -> tuple[float, int]:
+    """Median decide() time [ms] over ``repeats`` calls after a warm-up, and the robots advised."""
     triggered = sum(d.triggered for d in planner.decide(robots, movers, 0.0))  # warm-up
     times = []
     for _ in range(repeats):
@@ -74,13 +79,7 @@ def bench_spacetime(n_robots: int, n_movers: int, repeats: int) -> tuple[float, 
     """Median SpacetimePlanner.decide() time [ms] and the robots it advised."""
     planner = SpacetimePlanner(load_workcell_config(), DT_S, SpacetimeConfig())
     robots, movers = make_views(n_robots, n_movers, seed=n_robots * 1000 + n_movers)
-    advised = sum(d.triggered for d in planner.decide(robots, movers, 0.0))  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        planner.decide(robots, movers, 0.0)
-        times.append(time.perf_counter() - t0)
-    return 1e3 * float(np.median(times)), advised
+    return _median_ms(planner, robots, movers, repeats)
 
 
 def main(repeats: int, horizon: int) -> None:
