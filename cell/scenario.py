@@ -22,6 +22,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon
 
 from protocol.errors import first_error
@@ -178,6 +179,12 @@ def scenario_bounds(scenario: Scenario) -> tuple[float, float, float, float]:
 # --------------------------------------------------------------------------- file schema
 
 
+Ident = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]  # goes into bus keys: no '/', '*', '$'
+MAX_DT_S = 1.0  # [s] a longer control period is not a control loop
+MAX_DURATION_S = 86_400.0  # [s] one day of sim time
+MAX_TICKS = 10_000_000  # duration / dt
+
+
 class _Base(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
@@ -192,7 +199,7 @@ class _SonarFile(_Base):
 
 
 class _RobotFile(_Base):
-    id: str = Field(min_length=1)
+    id: Ident
     start: Point  # [m]
     heading: float  # [deg]
     goal: Point | str  # [m], or a station id (version 2)
@@ -203,7 +210,7 @@ class _RobotFile(_Base):
 
 
 class _ObstacleFile(_Base):
-    id: str = Field(min_length=1)
+    id: Ident
     start: Point | None = None  # [m]
     heading: float | None = None  # [deg]
     waypoints: list[Point] | None = Field(None, min_length=2)  # [m]
@@ -215,13 +222,13 @@ class _ObstacleFile(_Base):
 
 
 class _StationFile(_Base):
-    id: str = Field(min_length=1)
+    id: Ident
     kind: StationKind
     pose: tuple[float, float, float]  # [m, m, deg]
 
 
 class _MachineFile(_Base):
-    id: str = Field(min_length=1)
+    id: Ident
     polygon: list[Point] = Field(min_length=3)  # [m], closed automatically
 
 
@@ -229,9 +236,9 @@ class _ScenarioFile(_Base):
     version: int
     name: str = Field(min_length=1)
     description: str = ""
-    dt: float = Field(gt=0)  # [s]
-    duration: float = Field(gt=0)  # [s]
-    seed: int = 0
+    dt: float = Field(gt=0, le=MAX_DT_S)  # [s]
+    duration: float = Field(gt=0, le=MAX_DURATION_S)  # [s]
+    seed: int = Field(0, ge=0, lt=2**63)
     goal_tolerance: float = Field(gt=0)  # [m]
     sonar: _SonarFile = _SonarFile()
     robots: list[_RobotFile] = Field(min_length=1)
@@ -280,6 +287,8 @@ def _check(f: _ScenarioFile, source: str) -> None:
         raise _fail(source, "version", f"must be one of {', '.join(map(str, SCHEMA_VERSIONS))}, got {f.version}")
     if f.sonar.max_range <= f.sonar.min_range:
         raise _fail(source, "sonar.max_range", f"must be > min_range ({f.sonar.min_range})")
+    if f.duration / f.dt > MAX_TICKS:
+        raise _fail(source, "duration", f"duration / dt = {f.duration / f.dt:.3g} ticks; at most {MAX_TICKS:,}")
     if f.version < 2:
         _check_v1_only(f, source)
     _check_unique(source, [("robots", i, r.id) for i, r in enumerate(f.robots)]
@@ -396,7 +405,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     stations = tuple(StationSpec(s.id, s.kind, float(s.pose[0]), float(s.pose[1]), _deg_to_rad(s.pose[2]))
                      for s in f.stations or [])
     by_id = {s.id: s for s in stations}
-    return Scenario(
+    scenario = Scenario(
         version=f.version,
         name=f.name,
         description=f.description,
@@ -412,6 +421,30 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         machines=tuple(MachineSpec(m.id, tuple(_pt(p) for p in m.polygon)) for m in f.machines or []),
         source=source,
     )
+    _check_starts(scenario, source)
+    return scenario
+
+
+def _check_starts(s: Scenario, source: str) -> None:
+    """No robot starts touching a wall, a machine, a vehicle (at t = 0) or another robot."""
+    from cell.geometry import point_segment_distances
+    from cell.motion import obstacle_state
+
+    segments = s.wall_segments()
+    vehicles = [(o.id, *obstacle_state(o, 0.0)[:2], o.radius_m) for o in s.obstacles]
+    for i, r in enumerate(s.robots):
+        where = f"robots[{i}].start"
+        if segments.shape[0] and float(point_segment_distances(np.asarray(r.start), segments).min()) <= r.radius_m:
+            raise _fail(source, where, f"robot {r.id} starts touching a wall or machine")
+        inside = [m.id for m in s.machines if Polygon(m.polygon).contains(ShapelyPoint(r.start))]
+        if inside:
+            raise _fail(source, where, f"robot {r.id} starts inside machine {inside[0]}")
+        for oid, x, y, rad in vehicles:
+            if math.dist(r.start, (x, y)) <= r.radius_m + rad:
+                raise _fail(source, where, f"robot {r.id} starts touching vehicle {oid}")
+        for other in s.robots[:i]:
+            if math.dist(r.start, other.start) <= r.radius_m + other.radius_m:
+                raise _fail(source, where, f"robot {r.id} starts touching robot {other.id}")
 
 
 def scenario_to_yaml_dict(s: Scenario) -> dict:
@@ -503,6 +536,8 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
         raw = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ScenarioError(f"{label}: file not found") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{label}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from None
     except OSError as exc:
         raise ScenarioError(f"{label}: cannot read: {exc.strerror}") from None
     try:

@@ -17,7 +17,7 @@ from typing import Any
 
 from cell.scenario import Scenario, list_scenarios
 from protocol import keys
-from protocol.cli import add_link_args, child_argv, positive
+from protocol.cli import add_link_args, child_argv, name, positive, seed
 from protocol.keys import Identity
 from protocol.link import BurstLoss
 from robot_agent import main as agent_main
@@ -81,9 +81,9 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         "through the aisles), + the known vehicles' routes (default)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
                    help="record every bus message (JSON, sim-time stamps) into an MCAP file")
-    p.add_argument("--seed", type=int, default=None, help="run seed (default: the scenario's)")
+    p.add_argument("--seed", type=seed, default=None, help="run seed (default: the scenario's)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
-    p.add_argument("--cell", default="cell1", help="workcell name used in every key")
+    p.add_argument("--cell", type=name, default="cell1", help="workcell name used in every key")
     p.add_argument("--no-map", action="store_true", help="skip drawing map.png")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
     add_link_args(p)

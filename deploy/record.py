@@ -46,6 +46,7 @@ SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "json"
 SCENARIO_ATTACHMENT = "scenario.yaml"
 NS_PER_S = 1_000_000_000
+MCAP_MAGIC = b"\x89MCAP0\r\n"  # the first 8 bytes of every MCAP file
 INF_NOTE = "null = +inf (not closing)"
 _INF_MARKERS = typing.get_args(CollisionIndex)[1:]  # the validators that mark a field as inf-capable
 
@@ -204,16 +205,34 @@ class Recording:
 
 
 def read_recording(path: str | Path) -> Recording:
-    """Read an MCAP written by :class:`BusRecorder` (raises ValueError if it lacks the scenario)."""
+    """Read an MCAP written by :class:`BusRecorder`.
+
+    Raises:
+        OSError: The file cannot be read.
+        ValueError: It is not an MCAP file, or not one this harness wrote (no scenario).
+    """
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        scenario = None
-        for att in reader.iter_attachments():
-            if att.name == SCENARIO_ATTACHMENT:
-                scenario = scenario_from_dict(yaml.safe_load(att.data), source=f"{path}:{att.name}")
-        if scenario is None:
-            raise ValueError(f"{path}: no {SCENARIO_ATTACHMENT} attachment; not a deploy recording")
-        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        messages = [(channel.topic, from_json(message.data))
-                    for _, channel, message in reader.iter_messages(log_time_order=True)]
+        magic = f.read(len(MCAP_MAGIC))
+        if magic != MCAP_MAGIC:
+            raise ValueError("not an MCAP file (it does not start with the MCAP magic bytes)")
+        f.seek(0)
+        try:
+            return _read(f, path)
+        except ValueError:
+            raise
+        except Exception as exc:  # the mcap reader raises struct and record errors on a damaged file
+            raise ValueError(f"damaged MCAP file ({type(exc).__name__}: {exc})") from None
+
+
+def _read(f, path: str | Path) -> Recording:  # noqa: ANN001 - a binary file object
+    reader = make_reader(f)
+    scenario = None
+    for att in reader.iter_attachments():
+        if att.name == SCENARIO_ATTACHMENT:
+            scenario = scenario_from_dict(yaml.safe_load(att.data), source=f"{path}:{att.name}")
+    if scenario is None:
+        raise ValueError(f"no {SCENARIO_ATTACHMENT} attachment; not a deploy recording")
+    meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    messages = [(channel.topic, from_json(message.data))
+                for _, channel, message in reader.iter_messages(log_time_order=True)]
     return Recording(scenario, meta, messages)

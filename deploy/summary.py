@@ -142,6 +142,7 @@ class RunSummary(_Record):
     intervention_ticks: int = 0
     ticks: int | None = None
     late_commands: int | None = None
+    command_timeouts: int | None = None  # real time: robots stopped because their commands stopped
     wall_time_s: float | None = None
     sim_wall_time_s: float | None = None
     link: LinkSummary = LinkSummary()
@@ -253,6 +254,7 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots),
         interventions=sum(int(a.get("subgoals_applied", 0)) for a in agents.values()),
         ticks=world.get("ticks", ws.get("ticks")), late_commands=world.get("late_commands"),
+        command_timeouts=world.get("command_timeouts"),
         wall_time_s=round(wall_time_s, 3), sim_wall_time_s=world.get("wall_time_s"), link=link,
         subgoals={rid: SubgoalCounters(**{k: a.get(k) for k in _SUBGOAL_KEYS}) for rid, a in agents.items()},
         bad_messages=sum(int(x.get("bad_messages", 0)) for x in [world, wc or {}, *agents.values()]),

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 
 from protocol.link import BurstLoss, LinkImpairment
 
@@ -15,6 +16,7 @@ EXIT_USAGE = 2
 EXIT_COLLISION = 3
 EXIT_TIMEOUT = 4
 EXIT_FAILED = 5
+NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")  # what a key chunk may hold (protocol.keys)
 
 
 def _non_negative(text: str) -> float:
@@ -36,6 +38,27 @@ def positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
     return value
+
+
+MAX_SEED = 2**63 - 1
+
+
+def seed(text: str) -> int:
+    """argparse type: a seed, an integer in [0, 2^63)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2^63), got {text!r}")
+    return value
+
+
+def name(text: str) -> str:
+    """argparse type: a name that goes into bus keys (cell, robot id): [A-Za-z0-9_.-]+."""
+    if not NAME_RE.match(text):
+        raise argparse.ArgumentTypeError(f"{text!r} must be 1-64 of A-Z a-z 0-9 _ . - (no '/', '*', '$' or spaces)")
+    return text
 
 
 def _probability(text: str) -> float:

@@ -47,6 +47,8 @@ def error_text(err: dict[str, Any]) -> str:
         return "unknown field"
     if kind == "finite_number":
         return "must be a finite number"
+    if kind == "string_pattern_mismatch":
+        return f"must match {ctx.get('pattern')}"
     if kind == "too_short":
         return f"needs at least {ctx.get('min_length')} items"
     if ctx.get("error") is not None:

@@ -20,6 +20,8 @@ from types import FrameType
 
 import zenoh
 
+from protocol.cli import name
+
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 DEFAULT_CELL = "cell1"
 
@@ -34,7 +36,7 @@ def add_transport_args(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--zenoh-config", metavar="FILE", help="json5 Zenoh config file")
     group.add_argument("--zenoh-mode", choices=("peer", "client", "router"),
                        help="Zenoh mode (default: router if only listening, client if connecting)")
-    group.add_argument("--cell", default=DEFAULT_CELL, help="workcell name in every key (default %(default)s)")
+    group.add_argument("--cell", type=name, default=DEFAULT_CELL, help="workcell name in every key (default %(default)s)")
 
 
 def make_config(args: argparse.Namespace) -> zenoh.Config:

@@ -15,7 +15,7 @@ from typing import Any
 
 from cell.scenario import Scenario, load_scenario, scenario_bounds
 from protocol import keys
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args, name, seed
 from protocol.link import derive_seed
 from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
@@ -34,10 +34,10 @@ log = logging.getLogger("robot_agent")
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m robot_agent", description="Onboard computer of one AMR.")
     p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
-    p.add_argument("--robot", help="robot id in the scenario (default: the first robot)")
+    p.add_argument("--robot", type=name, help="robot id in the scenario (default: the first robot)")
     p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--seed", type=int, default=None, help="link seed (default: the scenario's seed)")
+    p.add_argument("--seed", type=seed, default=None, help="link seed (default: the scenario's seed)")
     p.add_argument("--workcell-id", default=keys.WORKCELL.name, help="sender id whose subgoals are accepted")
     p.add_argument("--out", type=Path, help="write agent-<id>.json (link and subgoal counters) here on exit")
     p.add_argument("-v", "--verbose", action="store_true")
@@ -66,7 +66,8 @@ def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> Ag
     seed = scenario.seed if args.seed is None else args.seed
     config = AgentConfig(cell=args.cell, robot=RobotLimits.from_spec(robots[robot_id]), mode=args.mode,
                          downlink=link_from_args(args, derive_seed(seed, "link")),
-                         workcell_id=args.workcell_id, bounds=scenario_bounds(scenario))
+                         workcell_id=args.workcell_id, bounds=scenario_bounds(scenario),
+                         sonar_count=scenario.sonar.count)
     return AgentNode(config, planner)
 
 

@@ -41,6 +41,7 @@ log = logging.getLogger(__name__)
 STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
 BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
 ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
+MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
 
 
@@ -79,6 +80,8 @@ class AgentConfig:
     downlink: LinkImpairment = field(default_factory=LinkImpairment)
     workcell_id: str = keys.WORKCELL.name  # the only sender whose subgoals and routes are accepted
     route_lookahead_m: float = ROUTE_LOOKAHEAD_M  # [m] steer at this point ahead on a held route
+    sonar_count: int | None = None  # sensors of its ring: a scan of another length is refused
+    max_subgoal_valid_s: float = MAX_SUBGOAL_VALID_S  # [s] a subgoal is held at most this long after it was sent
     bounds: tuple[float, float, float, float] = (-math.inf, -math.inf, math.inf, math.inf)  # xmin, ymin, xmax, ymax
 
 
@@ -95,6 +98,7 @@ class AgentCounters:
     routes_applied: int = 0  # route versions taken up
     route_ticks: int = 0  # ticks steered along a route (no subgoal held)
     watchdog_stops: int = 0
+    scans_refused: int = 0  # scans whose length is not the ring's
 
 
 class AgentNode:
@@ -151,6 +155,10 @@ class AgentNode:
             self._last_state_wall = now
             self._stopped_by_watchdog = False
         elif isinstance(msg, SonarScan) and key == self.k_sonar:
+            if self.config.sonar_count is not None and len(msg.ranges) != self.config.sonar_count:
+                self.counters.scans_refused += 1
+                log.warning("scan of %d ranges refused (the ring has %d)", len(msg.ranges), self.config.sonar_count)
+                return []
             self._scan = msg
         elif isinstance(msg, Subgoal) and key == self.k_subgoal:
             self._receive_subgoal(msg, now)
@@ -277,7 +285,8 @@ class AgentNode:
             elif self._valid_subgoal(m) and (self._held is None or m.t_sim >= self._held.t_sim):
                 self._held = m
                 self._held_counted = False
-        if self._held is not None and self._held.valid_until < t:
+        held = self._held
+        if held is not None and min(held.valid_until, held.t_sim + self.config.max_subgoal_valid_s) < t:
             self.counters.subgoals_stale += 1
             self._held = None
 

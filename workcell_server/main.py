@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from cell.routing import Layout
 from cell.scenario import Scenario, load_scenario
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args, seed
 from protocol.errors import first_error
 from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
@@ -40,7 +40,7 @@ DEFAULT_KNOWLEDGE = "layout+routes"
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m workcell_server", description="The workcell computer.")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--seed", type=int, default=0, help="link seed (use the run's seed)")
+    p.add_argument("--seed", type=seed, default=0, help="link seed (use the run's seed)")
     p.add_argument("--config", type=Path, help="workcell planner YAML (default: the shipped one)")
     p.add_argument("--horizon", type=int, help="control periods each candidate is evaluated over (1 = the paper)")
     p.add_argument("--c-threshold", type=float, help="collision-index threshold C_t [s]")

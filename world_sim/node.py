@@ -44,6 +44,7 @@ class WorldNodeConfig:
     speed: float = 1.0  # real-time factor (realtime mode)
     workcell: bool = True  # expect a workcell (lockstep waits for its TickDone)
     stall_timeout_s: float = 30.0  # [s] wall time without progress in lockstep -> failure
+    command_timeout_s: float = 0.3  # [s] real time: a robot without a fresh command this long is stopped
 
 
 class WorldNode:
@@ -79,6 +80,8 @@ class WorldNode:
         self._last: dict[str, Command] = {r: Command(0.0, 0.0) for r in self.robot_ids}
         self._workcell_done = -1
         self.late_commands = 0
+        self.command_timeouts = 0  # robots stopped because their commands stopped (real time)
+        self._cmd_at: dict[str, float] = {}  # robot id -> clock time of its last fresh command
         self.t_wall_start: float | None = None
         self.t_wall_first_tick: float | None = None
         self._next_step_wall: float | None = None
@@ -187,15 +190,19 @@ class WorldNode:
                 x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius=o.radius)))
         return out
 
-    def _apply(self, k: int) -> list[tuple[str, Message]]:
+    def _apply(self, k: int, now: float) -> list[tuple[str, Message]]:
         commands: dict[str, Command] = {}
         for rid in self.robot_ids:
             msg = self._commands.get(rid)
             if msg is not None and msg.tick == k:
                 commands[rid] = Command(msg.v, msg.omega, msg.subgoal)
+                self._cmd_at[rid] = now
             else:
                 self.late_commands += 1
                 prev = self._last[rid]
+                if now - self._cmd_at.get(rid, now) > self.config.command_timeout_s:
+                    self.command_timeouts += prev.v_mps > 0.0  # counted once per stop
+                    prev = Command(0.0, 0.0)  # fail safe: no commands, no motion
                 commands[rid] = Command(prev.v_mps, prev.omega_radps, None)
         self._last = commands
         for ev in self.world.step(commands):
@@ -215,7 +222,7 @@ class WorldNode:
         if self.config.workcell and self._workcell_done < k:
             return []
         self._last_progress = now
-        return self._apply(k)
+        return self._apply(k, now)
 
     def _step_realtime(self, now: float) -> list[tuple[str, Message]]:
         assert self._next_step_wall is not None
@@ -223,7 +230,7 @@ class WorldNode:
         self._next_step_wall += period
         if self._next_step_wall < now:  # fell behind: do not try to catch up in a burst
             self._next_step_wall = now + period
-        return self._apply(self.world.tick)
+        return self._apply(self.world.tick, now)
 
     def stats(self, now: float) -> dict[str, Any]:
         start = self.t_wall_first_tick
@@ -231,6 +238,7 @@ class WorldNode:
             "mode": self.config.mode,
             "ticks": self.world.tick,
             "late_commands": self.late_commands,
+            "command_timeouts": self.command_timeouts,
             "wall_time_s": (now - start) if start is not None else 0.0,
             "failure": self.failure,
         }

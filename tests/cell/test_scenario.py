@@ -190,3 +190,25 @@ def test_version_1_refuses_version_2_fields(tmp_path) -> None:
     assert "stations: needs version: 2" in _error(d, tmp_path)
     d.pop("stations"), d.pop("machines")
     assert "robots[0].goal: a station goal needs version: 2" in _error(d, tmp_path)
+
+
+@pytest.mark.parametrize(("mutate", "message"), [
+    (lambda d: d["robots"][0].update(id="amr/1"), "robots[0].id: must match"),
+    (lambda d: d["obstacles"][0].update(id="**"), "obstacles[0].id: must match"),
+    (lambda d: d.update(dt=1e-9, duration=1e9), "duration: must be <= 86400"),
+    (lambda d: d.update(dt=1e-5, duration=1000), "duration: duration / dt = 1e+08 ticks"),
+    (lambda d: d.update(seed=-1), "seed: must be >= 0"),
+    (lambda d: d["robots"][0].update(start=[3.0, 5.1]), "robots[0].start: robot amr1 starts touching vehicle obs1"),
+    (lambda d: d.update(walls=[[[2.9, 0.0], [3.1, 0.3]]]), "robots[0].start: robot amr1 starts touching a wall"),
+])
+def test_unsafe_names_unbounded_runs_and_bad_starts_are_refused(tmp_path, mutate, message) -> None:
+    d = _base()
+    mutate(d)
+    assert message in _error(d, tmp_path)
+
+
+def test_a_binary_file_is_a_clear_error(tmp_path) -> None:
+    bad = tmp_path / "bin.yaml"
+    bad.write_bytes(b"\x00\x01\xff\xfe")
+    with pytest.raises(ScenarioError, match=r"bin\.yaml: not a UTF-8 text file"):
+        load_scenario(bad)

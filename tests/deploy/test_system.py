@@ -214,3 +214,21 @@ def test_shop_floor_routes_the_robot_through_the_aisles(procs, tmp_path) -> None
     agent = json.loads((out / "agent-amr1.json").read_text())
     assert agent["routes_applied"] >= 1 and agent["route_ticks"] > 100
     assert (out / "map.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (("table1", "--seed", "-1"), "--seed"),
+    (("table1", "--cell", "a/b"), "--cell"),
+])
+def test_bad_names_and_seeds_exit_2(procs, args, needle) -> None:
+    code, text = run_deploy(procs, *args)
+    assert code == 2 and needle in text
+
+
+def test_replay_of_a_file_that_is_not_mcap_exits_2_in_one_line(procs, tmp_path) -> None:
+    bad = tmp_path / "x.mcap"
+    bad.write_bytes(b"not an mcap at all")
+    p = procs.start("-m", "deploy", "replay", str(bad), "--out", str(tmp_path / "r"))
+    out, _ = p.communicate(timeout=60)
+    lines = [ln for ln in out.splitlines() if ln.strip()]
+    assert p.returncode == 2 and len(lines) == 1 and "not an MCAP file" in lines[0], out

@@ -155,3 +155,22 @@ def test_realtime_watchdog_commands_zero() -> None:
     out = n.on_timer(0.6)
     assert len(out) == 1 and first(out, VelocityCommand).v == 0.0
     assert n.on_timer(0.9) == []  # once, not every wake-up
+
+
+def test_a_scan_of_the_wrong_length_is_refused_and_counted() -> None:
+    cfg = AgentConfig(cell=CELL, robot=LIMITS, sonar_count=16)
+    n = AgentNode(cfg, DirectPlanner())
+    out = n.on_message(keys.robot_key(CELL, "amr1", "sonar"),
+                       SonarScan(sender="world", robot_id="amr1", tick=0, ranges=(1.0, 2.0, 3.0)), 0.0)
+    assert out == [] and n.counters.scans_refused == 1
+    assert frame(n, 0, workcell=False) != []  # a good scan still works
+
+
+def test_a_subgoal_is_never_held_longer_than_the_cap() -> None:
+    n = node()
+    subgoal(n, 0.0, valid_until=60.0)  # claims a minute
+    for k in range(0, 29):
+        out = frame(n, k, workcell=False)
+        assert first(out, VelocityCommand).subgoal is not None
+    out = frame(n, 31, workcell=False)  # 3.1 s after it was sent: dropped, whatever it said
+    assert first(out, VelocityCommand).subgoal is None and n.counters.subgoals_stale == 1

@@ -82,3 +82,21 @@ def test_run_ends_with_final_tick() -> None:
         out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(k), 0.0)
         k += 1
     assert tick_of(out).final and n.world.summary()["outcome"] == "collision"
+
+
+def test_realtime_stops_a_robot_whose_commands_stop() -> None:
+    n = WorldNode(WorldNodeConfig(cell=CELL, mode="realtime", workcell=False, command_timeout_s=0.3),
+                  World(load_scenario("table1"), seed=0))
+    n.start(0.0)
+    n.on_alive("agent", "amr1", True, 0.0)
+    now = 0.0
+    for k in range(5):  # fresh commands every tick: it drives
+        n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(k), now)
+        now += 0.1
+        n.on_timer(now)
+    moving = n.world.robot_states()["amr1"].v
+    for _ in range(10):  # the agent goes silent for 1 s of wall time (0.3 s, then braking at 0.5 m/s^2)
+        now += 0.1
+        n.on_timer(now)
+    assert moving > 0.0 and n.world.robot_states()["amr1"].v == 0.0
+    assert n.command_timeouts == 1 and n.stats(now)["command_timeouts"] == 1
