@@ -98,6 +98,7 @@ class _Watch:
         self.up: set[tuple[str, str]] = set()
         self.ready_s: float | None = None
         self._clean_exit_at: float | None = None
+        self._noted: set = set()  # children whose death was logged
 
     def alive(self, role: str, entity: str, present: bool) -> None:
         who = (role, entity)
@@ -122,6 +123,12 @@ class _Watch:
             return EXIT_FAILED, f"world_sim exited with code {code}:\n{world.tail()}"
         # a child that ended cleanly saw the final tick; the world is about to exit too
         ended = [c for c in self.group.exited() if c is not world]
+        for c in ended:  # the world carries on without the workcell: the robots drive on by themselves
+            if c.name == "workcell_server" and c.popen.returncode != 0 and c not in self._noted:
+                self._noted.add(c)
+                log.warning("workcell_server (pid %d) died with exit code %d; the run goes on without it",
+                            c.pid, c.popen.returncode)
+        ended = [c for c in ended if c.name != "workcell_server" or c.popen.returncode == 0]
         dead = [c for c in ended if c.popen.returncode != 0]
         if ended and not dead:
             self._clean_exit_at = self._clean_exit_at or time.monotonic()

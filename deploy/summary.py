@@ -114,6 +114,12 @@ class RouteRecord(_Record):
     waypoints: list[tuple[float, float]]  # [m]
 
 
+class Degraded(_Record):
+    t_start_s: float  # [s] sim time the workcell was left out
+    t_end_s: float | None  # [s] when it rejoined (None: it did not)
+    why: str
+
+
 class Recording(_Record):
     path: str
     messages: int
@@ -143,6 +149,7 @@ class RunSummary(_Record):
     ticks: int | None = None
     late_commands: int | None = None
     command_timeouts: int | None = None  # real time: robots stopped because their commands stopped
+    workcell_degraded: list[Degraded] | None = None  # when the workcell was gone or silent
     wall_time_s: float | None = None
     sim_wall_time_s: float | None = None
     link: LinkSummary = LinkSummary()
@@ -254,7 +261,7 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots),
         interventions=sum(int(a.get("subgoals_applied", 0)) for a in agents.values()),
         ticks=world.get("ticks", ws.get("ticks")), late_commands=world.get("late_commands"),
-        command_timeouts=world.get("command_timeouts"),
+        command_timeouts=world.get("command_timeouts"), workcell_degraded=world.get("workcell_degraded"),
         wall_time_s=round(wall_time_s, 3), sim_wall_time_s=world.get("wall_time_s"), link=link,
         subgoals={rid: SubgoalCounters(**{k: a.get(k) for k in _SUBGOAL_KEYS}) for rid, a in agents.items()},
         bad_messages=sum(int(x.get("bad_messages", 0)) for x in [world, wc or {}, *agents.values()]),

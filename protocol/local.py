@@ -74,7 +74,9 @@ class LocalBus:
         return host
 
     def leave(self, host: NodeHost) -> None:
-        """Drop a node's subscriptions and token (as a process that exits)."""
+        """Drop a node's subscriptions and token (as a process that exits); it gets nothing more."""
+        if host in self.hosts:
+            self.hosts.remove(host)
         self._subs = [(k, h) for k, h in self._subs if h is not host]
         self._routes.clear()
         if host in self._watchers:

@@ -55,6 +55,7 @@ class Tick(Header):
     robots: tuple[Ident, ...] = ()
     obstacles: tuple[Ident, ...] = ()
     workcell: bool = True  # whether the world waits for the workcell's TickDone (lockstep)
+    workcell_since: Annotated[int, Field(ge=0)] = 0  # first tick with a TickDone (later after a rejoin)
     final: bool = False  # the run is over; no more ticks follow
 
 

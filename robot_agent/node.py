@@ -230,7 +230,7 @@ class AgentNode:
         k = tick.tick
         if k <= self._acted_tick or state.tick != k or scan.tick != k:
             return False
-        if self.config.mode == "lockstep" and tick.workcell and k > 0:
+        if self.config.mode == "lockstep" and tick.workcell and k > tick.workcell_since:
             # the workcell is done with k-1 and every subgoal it sent us for k-1 is here
             # (TickDone says how many), whatever order the messages arrived in
             if self._workcell_done < k - 1:

@@ -45,6 +45,7 @@ class WorldNodeConfig:
     workcell: bool = True  # expect a workcell (lockstep waits for its TickDone)
     stall_timeout_s: float = 30.0  # [s] wall time without progress in lockstep -> failure
     command_timeout_s: float = 0.3  # [s] real time: a robot without a fresh command this long is stopped
+    workcell_timeout_s: float = 2.0  # [s] lockstep: a workcell silent this long is left out until it is back
 
 
 class WorldNode:
@@ -79,6 +80,10 @@ class WorldNode:
         self._commands: dict[str, VelocityCommand] = {}  # latest command per robot
         self._last: dict[str, Command] = {r: Command(0.0, 0.0) for r in self.robot_ids}
         self._workcell_done = -1
+        self._workcell_live = config.workcell  # False while the workcell is gone or frozen
+        self._workcell_since = 0  # first tick whose TickDone is expected (after a rejoin: the next one)
+        self._waiting_since: float | None = None  # clock time the world began to wait on the workcell alone
+        self.workcell_degraded: list[dict[str, Any]] = []  # intervals it was left out
         self.late_commands = 0
         self.command_timeouts = 0  # robots stopped because their commands stopped (real time)
         self._cmd_at: dict[str, float] = {}  # robot id -> clock time of its last fresh command
@@ -103,10 +108,16 @@ class WorldNode:
         if present:
             self._present.add(who)
             log.info("%s %s is up (%d/%d)", role, node_id, len(self._present), len(self.expected))
+            if who == keys.WORKCELL and self.started:
+                self._workcell_back("its liveliness token is back")
             return self._maybe_begin(now)
         self._present.discard(who)
-        if self.started and not self.done:
-            self._fail(f"{role} {node_id} went away at t={self.world.t:.1f} s")
+        if not self.started or self.done:
+            return []
+        if who == keys.WORKCELL:  # the robots go on with their onboard planners
+            self._workcell_lost("went away")
+            return self._try_step_lockstep(now) if self.config.mode == "lockstep" else []
+        self._fail(f"{role} {node_id} went away at t={self.world.t:.1f} s")
         return []
 
     def on_message(self, key: str, msg: Message, now: float) -> list[tuple[str, Message]]:
@@ -118,6 +129,8 @@ class WorldNode:
                 self._commands[robot] = msg
         elif isinstance(msg, TickDone) and key == self._k_done:
             self._workcell_done = max(self._workcell_done, msg.tick)
+            if not self._workcell_live and self.config.workcell and keys.WORKCELL in self._present:
+                self._workcell_back("it answers again")
         else:
             return []
         if self.config.mode == "lockstep":
@@ -130,6 +143,9 @@ class WorldNode:
         if self.config.mode == "realtime":
             if self._next_step_wall is not None and now >= self._next_step_wall:
                 return self._step_realtime(now)
+        elif self._waiting_since is not None and now - self._waiting_since > self.config.workcell_timeout_s:
+            self._workcell_lost(f"silent for {now - self._waiting_since:.1f} s")
+            return self._try_step_lockstep(now)
         elif now - self._last_progress > self.config.stall_timeout_s:
             self._fail(f"lockstep stalled at tick {self.world.tick}: waiting for {', '.join(self._waiting_for())}")
         return []
@@ -140,6 +156,29 @@ class WorldNode:
         return None
 
     # -- logic ------------------------------------------------------------------------------
+    def _needs_workcell(self, k: int) -> bool:
+        """Lockstep waits for the workcell's TickDone k."""
+        return self._workcell_live and k >= self._workcell_since and self._workcell_done < k
+
+    def _workcell_lost(self, why: str) -> None:
+        if not self._workcell_live:
+            return
+        self._workcell_live = False
+        self._waiting_since = None
+        t = self.world.t
+        log.warning("t=%.1f s: the workcell %s; the robots go on with their onboard planners", t, why)
+        self.workcell_degraded.append({"t_start_s": t, "t_end_s": None, "why": why})
+
+    def _workcell_back(self, why: str) -> None:
+        if self._workcell_live or not self.config.workcell:
+            return
+        self._workcell_live = True
+        self._workcell_since = self.world.tick + 1  # it has not seen the frame of this tick
+        t = self.world.t
+        log.info("t=%.1f s: the workcell rejoins (%s); it advises from tick %d", t, why, self._workcell_since)
+        if self.workcell_degraded and self.workcell_degraded[-1]["t_end_s"] is None:
+            self.workcell_degraded[-1]["t_end_s"] = t
+
     def _fail(self, why: str) -> None:
         log.error("%s", why)
         self.failure = why
@@ -148,7 +187,7 @@ class WorldNode:
     def _waiting_for(self) -> list[str]:
         k = self.world.tick
         out = [f"command of {r}" for r in self.robot_ids if self._commands.get(r) is None or self._commands[r].tick != k]
-        if self.config.workcell and self._workcell_done < k:
+        if self._needs_workcell(k):
             out.append("workcell TickDone")
         return out
 
@@ -183,7 +222,7 @@ class WorldNode:
         out.append((self._k_tick, Tick(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k, dt_s=self.scenario.dt_s,
             mode=self.config.mode, robots=self.robot_ids, obstacles=self.obstacle_ids,
-            workcell=self.config.workcell, final=final)))
+            workcell=self._workcell_live, workcell_since=self._workcell_since, final=final)))
         for o in w.obstacle_states():
             out.append((self._k_track[o.id], ObstacleTrack(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, obstacle_id=o.id, tick=k,
@@ -218,9 +257,12 @@ class WorldNode:
             return []
         k = self.world.tick
         if any(self._commands.get(r) is None or self._commands[r].tick != k for r in self.robot_ids):
+            self._waiting_since = None
             return []
-        if self.config.workcell and self._workcell_done < k:
+        if self._needs_workcell(k):
+            self._waiting_since = self._waiting_since if self._waiting_since is not None else now
             return []
+        self._waiting_since = None
         self._last_progress = now
         return self._apply(k, now)
 
@@ -239,6 +281,7 @@ class WorldNode:
             "ticks": self.world.tick,
             "late_commands": self.late_commands,
             "command_timeouts": self.command_timeouts,
+            "workcell_degraded": self.workcell_degraded,
             "wall_time_s": (now - start) if start is not None else 0.0,
             "failure": self.failure,
         }

@@ -100,3 +100,41 @@ def test_realtime_stops_a_robot_whose_commands_stop() -> None:
         n.on_timer(now)
     assert moving > 0.0 and n.world.robot_states()["amr1"].v == 0.0
     assert n.command_timeouts == 1 and n.stats(now)["command_timeouts"] == 1
+
+
+def _running(workcell: bool = True) -> WorldNode:
+    n = WorldNode(WorldNodeConfig(cell=CELL, workcell=workcell, workcell_timeout_s=2.0),
+                  World(load_scenario("table1"), seed=0))
+    n.start(0.0)
+    n.on_alive("agent", "amr1", True, 0.0)
+    n.on_alive("workcell", "workcell", True, 0.0)
+    return n
+
+
+def _done(k: int) -> TickDone:
+    return TickDone(sender="workcell", t_sim=k * 0.1, tick=k)
+
+
+def test_a_silent_workcell_is_left_out_and_rejoins_from_the_next_tick() -> None:
+    n = _running()
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0) == []  # waits for TickDone 0
+    assert n.on_timer(2.5) == []  # 1.5 s: still waiting
+    out = n.on_timer(3.1)  # 2.1 s silent: left out, the world steps
+    assert tick_of(out).tick == 1 and not tick_of(out).workcell
+    assert n.workcell_degraded == [{"t_start_s": 0.0, "t_end_s": None, "why": "silent for 2.1 s"}]
+    n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 3.2)  # it answers again (late)
+    assert n.workcell_degraded[0]["t_end_s"] == 0.1
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 3.3)  # tick 1: not yet expected of it
+    t2 = tick_of(out)
+    assert t2.tick == 2 and t2.workcell and t2.workcell_since == 2
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(2), 3.4) == []  # tick 2: waits for it again
+
+
+def test_a_workcell_that_goes_away_leaves_the_robots_to_themselves() -> None:
+    n = _running()
+    n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)
+    out = n.on_alive("workcell", "workcell", False, 1.1)
+    assert not n.done and tick_of(out).tick == 1 and not tick_of(out).workcell
+    assert n.workcell_degraded[0]["why"] == "went away"
+    n.on_alive("agent", "amr1", False, 1.2)  # an agent going away still ends the run
+    assert n.done and "agent amr1 went away" in (n.failure or "")

@@ -1,0 +1,52 @@
+"""Fail safe: a workcell that dies leaves the robots on their onboard planners; a new one rejoins."""
+
+from __future__ import annotations
+
+import json
+import signal
+
+from cell.scenario import load_scenario
+from deploy.children import RunSpec, child_plan
+from protocol import keys
+from protocol.codec import decode
+from protocol.local import LocalBus
+from protocol.messages import Subgoal
+from robot_agent import main as agent_main
+from tests.support import wait_for
+from workcell_server import main as workcell_main
+from world_sim import main as world_main
+
+
+def test_in_process_the_run_goes_on_without_the_workcell_and_a_new_one_rejoins() -> None:
+    scenario = load_scenario("table1")
+    plan = child_plan(RunSpec(scenario_arg="table1"), scenario, None, None)
+    world, agent, wc = plan
+    bus = LocalBus("cell1")
+    wh = bus.join(world_main.build_node(world.args(), scenario))
+    ah = bus.join(agent_main.build_node(agent.args(), scenario))
+    ch = bus.join(workcell_main.build_node(wc.args(), scenario))
+    w = wh.node
+    bus.run(until=lambda: w.world.tick >= 30)
+    bus.leave(ch)  # the workcell process dies at t = 3 s
+    bus.run(until=lambda: w.world.tick >= 60)
+    assert not w.done and w.workcell_degraded == [{"t_start_s": 3.0, "t_end_s": None, "why": "went away"}]
+    applied = ah.node.counters.subgoals_applied
+    again = bus.join(workcell_main.build_node(wc.args(), scenario))  # restarted at t = 6 s
+    bus.run(until=lambda: False)
+    assert w.done and w.failure is None and w.world.summary()["outcome"] == "reached"
+    assert w.workcell_degraded[0]["t_end_s"] == 6.0
+    assert again.node.ticks > 100 and ah.node.counters.subgoals_applied > applied  # it advises again
+
+
+def test_kill_9_of_the_workcell_process_does_not_end_the_run(procs, hub, tmp_path) -> None:
+    subgoals = hub.queue(keys.robot_key("cell1", "amr1", "subgoal"))
+    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
+    world = procs.start("-m", "world_sim", "table1", "--speed", "4", *common)
+    procs.start("-m", "robot_agent", "table1", *common)
+    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
+    wait_for(subgoals, lambda item: isinstance(decode(item[1]), Subgoal), timeout=60)  # advising now
+    wc.send_signal(signal.SIGKILL)
+    world.communicate(timeout=90)
+    assert world.returncode in (0, 3, 4)  # an outcome, not a failure
+    stats = json.loads((tmp_path / "world.json").read_text())
+    assert stats["failure"] is None and stats["workcell_degraded"][0]["why"] == "went away"
