@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import threading
@@ -73,10 +74,11 @@ def report(node: WorldNode, transport: TransportCounters, now: float, stopped: b
             "scenario_source": world.scenario.source, "world": world.summary(), "stopped": stopped}
 
 
-def write_outputs(node: WorldNode, stats: dict[str, Any], out: Path) -> None:
-    """trajectory.csv and world.json into ``out``."""
+def write_outputs(node: WorldNode, stats: dict[str, Any], out: Path, trajectory: bool = True) -> None:
+    """world.json (and trajectory.csv unless it was streamed) into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    write_trajectory_csv(node.world.trajectory_rows(), out / "trajectory.csv")
+    if trajectory:
+        write_trajectory_csv(node.world.trajectory_rows(), out / "trajectory.csv")
     (out / "world.json").write_text(json.dumps(stats, indent=2, default=str))
 
 
@@ -92,6 +94,21 @@ def main(argv: list[str] | None = None) -> int:
     world = node.world
     stop = threading.Event()
     install_stop_signals(stop)
+    with contextlib.ExitStack() as files:
+        if args.out is not None:  # written as the run goes: a killed world leaves the trajectory so far
+            try:
+                args.out.mkdir(parents=True, exist_ok=True)
+                fh = files.enter_context(open(args.out / "trajectory.csv", "w", newline="", encoding="utf-8",
+                                              buffering=1))
+            except OSError as exc:
+                print(f"world_sim: --out {args.out}: cannot write there ({exc.strerror})")
+                return EXIT_USAGE
+            world.stream_trajectory(fh)
+        return _serve(args, node, conf, stop)
+
+
+def _serve(args: argparse.Namespace, node: WorldNode, conf: Any, stop: threading.Event) -> int:
+    world = node.world
     try:
         with open_session(conf, "world_sim") as session:
             log.info("world %s up (seed %d, %s), waiting for %d processes", world.scenario.name, world.seed,
@@ -101,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         log.error("%s", exc)
         return EXIT_FAILED
     if args.out is not None:
-        write_outputs(node, report(node, transport, time.monotonic(), stop.is_set()), args.out)
+        write_outputs(node, report(node, transport, time.monotonic(), stop.is_set()), args.out, trajectory=False)
     if node.failure is not None or not node.done:
         log.error("run did not finish: %s", node.failure or "stopped")
         return EXIT_FAILED

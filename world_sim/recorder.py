@@ -14,7 +14,7 @@ import csv
 import math
 import os
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -27,10 +27,27 @@ TRAJECTORY_COLUMNS = (
 
 
 class TrajectoryRecorder:
-    """Collects trajectory rows as the world steps."""
+    """Collects trajectory rows as the world steps; with :meth:`stream_to`, also writes each row
+    to a CSV file as it comes, line-buffered, so a killed process leaves the trajectory so far."""
 
     def __init__(self) -> None:
         self.rows: list[dict[str, Any]] = []
+        self._writer: Any = None
+
+    def stream_to(self, fh: TextIO) -> None:
+        """Write the header and the rows so far to ``fh``, then every new row."""
+        self._writer = csv.writer(fh, lineterminator="\n")
+        self._writer.writerow(TRAJECTORY_COLUMNS)
+        for row in self.rows:
+            self._write(row)
+
+    def _write(self, row: dict[str, Any]) -> None:
+        self._writer.writerow([_fmt(row.get(c, "")) for c in TRAJECTORY_COLUMNS])
+
+    def _add(self, row: dict[str, Any]) -> None:
+        self.rows.append(row)
+        if self._writer is not None:
+            self._write(row)
 
     def robot(self, tick: int, t: float, robot_id: str, pose: Sequence[float], v: float, omega: float,
               command: tuple[float, float, tuple[float, float] | None] | None, clearance: float,
@@ -38,7 +55,7 @@ class TrajectoryRecorder:
         """A robot at ``tick``: pose [m, m, rad], speed and turn rate applied, the command of the
         tick that led here ``(v, omega, subgoal)`` (None at tick 0 or once stopped)."""
         cmd_v, cmd_w, sub = command if command is not None else ("", "", None)
-        self.rows.append({
+        self._add({
             "tick": tick, "t": t, "kind": "robot", "id": robot_id, "x": pose[0], "y": pose[1], "theta": pose[2],
             "v": v, "omega": omega, "cmd_v": cmd_v, "cmd_omega": cmd_w,
             "subgoal_x": "" if sub is None else sub[0], "subgoal_y": "" if sub is None else sub[1],
@@ -47,7 +64,7 @@ class TrajectoryRecorder:
 
     def obstacle(self, tick: int, t: float, obstacle_id: str, x: float, y: float, vx: float, vy: float) -> None:
         """A moving obstacle at ``tick``: position [m] and velocity [m/s]."""
-        self.rows.append({
+        self._add({
             "tick": tick, "t": t, "kind": "obstacle", "id": obstacle_id, "x": x, "y": y,
             "theta": math.atan2(vy, vx), "v": math.hypot(vx, vy), "omega": 0.0,
             "cmd_v": "", "cmd_omega": "", "subgoal_x": "", "subgoal_y": "", "clearance": "", "status": "",

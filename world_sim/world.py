@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TextIO
 
 import numpy as np
 
@@ -289,6 +290,10 @@ class World:
             self._obs[j] = (*obstacle_state(o, t), o.radius_m)
 
     # ------------------------------------------------------------------ records
+
+    def stream_trajectory(self, fh: TextIO) -> None:
+        """Write trajectory.csv to ``fh`` as the world steps (the rows so far first)."""
+        self._recorder.stream_to(fh)
 
     def trajectory_rows(self) -> list[dict]:
         """One row per tick per robot and per obstacle (tick 0 and after every step)."""

@@ -50,3 +50,17 @@ def test_kill_9_of_the_workcell_process_does_not_end_the_run(procs, hub, tmp_pat
     assert world.returncode in (0, 3, 4)  # an outcome, not a failure
     stats = json.loads((tmp_path / "world.json").read_text())
     assert stats["failure"] is None and stats["workcell_degraded"][0]["why"] == "went away"
+
+
+def test_kill_9_of_the_world_leaves_the_trajectory_so_far(procs, hub, tmp_path) -> None:
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    world = procs.start("-m", "world_sim", "table1", "--no-workcell", "--mode", "realtime", "--speed", "2",
+                        "--connect", hub.endpoint, "--out", str(tmp_path))
+    procs.start("-m", "robot_agent", "table1", "--connect", hub.endpoint, "--mode", "realtime")
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
+    world.send_signal(signal.SIGKILL)
+    world.communicate(timeout=10)
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert lines[0].startswith("tick,t,kind,id") and len(lines) > 20 * 5  # robot + 4 obstacles per tick
+    last = int(lines[-1].split(",")[0])
+    assert last >= 19  # every tick up to the kill (rows are line-buffered)
