@@ -104,7 +104,7 @@ class AgentCounters:
 class AgentNode:
     """Node logic of robot_agent; see the module docstring."""
 
-    watch_liveliness = False
+    watch_liveliness = True  # to end when the world goes away
 
     def __init__(self, config: AgentConfig, planner: PlannerLike, wall: Callable[[], float] = time.time) -> None:
         self.config = config
@@ -124,6 +124,7 @@ class AgentNode:
         self.downlink: ImpairedLink[Subgoal | Route] = ImpairedLink(config.downlink, f"downlink/{rid}")
         self.counters = AgentCounters()
         self.done = False
+        self.world_gone = False  # ended because the world went away
         self._seq = 0
         self._state: RobotState | None = None
         self._scan: SonarScan | None = None
@@ -147,6 +148,10 @@ class AgentNode:
         return []
 
     def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
+        if role == keys.WORLD.role and not present and not self.done:
+            log.warning("the world went away: stopping")  # no more ticks will come
+            self.world_gone = True
+            self.done = True
         return []
 
     def on_message(self, key: str, msg: Message, now: float) -> list[tuple[str, Message]]:

@@ -56,7 +56,7 @@ class WorkcellNode:
 
     identity = keys.WORKCELL
     sender = keys.WORKCELL.name
-    watch_liveliness = False
+    watch_liveliness = True  # to end when the world goes away
 
     def __init__(self, config: WorkcellNodeConfig, planner: Any | None, wall: Callable[[], float] = time.time,
                  routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None) -> None:
@@ -69,6 +69,7 @@ class WorkcellNode:
         self.k_tick = keys.sim_key(config.cell, "tick")
         self.k_done = keys.sim_key(config.cell, "tick_done")
         self.done = False
+        self.world_gone = False  # ended because the world went away
         self._seq = 0
         self._tick: Tick | None = None
         self._worked_tick = -1
@@ -96,6 +97,10 @@ class WorkcellNode:
         return []
 
     def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
+        if role == keys.WORLD.role and not present and not self.done:
+            log.warning("the world went away: stopping")  # no more ticks will come
+            self.world_gone = True
+            self.done = True
         return []
 
     def on_timer(self, now: float) -> list[tuple[str, Message]]:

@@ -64,3 +64,20 @@ def test_kill_9_of_the_world_leaves_the_trajectory_so_far(procs, hub, tmp_path) 
     assert lines[0].startswith("tick,t,kind,id") and len(lines) > 20 * 5  # robot + 4 obstacles per tick
     last = int(lines[-1].split(",")[0])
     assert last >= 19  # every tick up to the kill (rows are line-buffered)
+
+
+def test_when_the_world_dies_the_others_exit_within_2_s(procs, hub, tmp_path) -> None:
+    import time
+
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--mode", "realtime"]
+    world = procs.start("-m", "world_sim", "table1", "--speed", "2", *common)
+    agent = procs.start("-m", "robot_agent", "table1", *common)
+    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 10, timeout=60)
+    world.send_signal(signal.SIGKILL)
+    t0 = time.monotonic()
+    for p in (agent, wc):
+        p.communicate(timeout=10)
+        assert p.returncode == 0
+    assert time.monotonic() - t0 < 2.0
