@@ -155,6 +155,7 @@ class RunSummary(_Record):
     link: LinkSummary = LinkSummary()
     subgoals: dict[str, SubgoalCounters] = {}
     bad_messages: int = 0
+    refused: int = 0  # decoded but impossible: advice or TickDone from the future, tick jumps, bad scans
     processes: list[ProcessExit] = []
     robots: dict[str, RobotResult] = {}
     time_ratio: float | None = None  # time to goal / lower bound
@@ -265,6 +266,8 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         wall_time_s=round(wall_time_s, 3), sim_wall_time_s=world.get("wall_time_s"), link=link,
         subgoals={rid: SubgoalCounters(**{k: a.get(k) for k in _SUBGOAL_KEYS}) for rid, a in agents.items()},
         bad_messages=sum(int(x.get("bad_messages", 0)) for x in [world, wc or {}, *agents.values()]),
+        refused=int(world.get("refused", 0)) + sum(int(a.get("refused", 0)) + int(a.get("scans_refused", 0))
+                                                   for a in agents.values()),
         processes=[ProcessExit(**p) for p in processes], robots=robots, **_workcell_fields(wc), **harness)
 
 

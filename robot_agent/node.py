@@ -41,6 +41,7 @@ log = logging.getLogger(__name__)
 STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
 BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
 ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
+FUTURE_SLACK_S = 1.0  # [s] advice stamped later than the newest tick by more than this is refused
 MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
 
@@ -99,6 +100,7 @@ class AgentCounters:
     route_ticks: int = 0  # ticks steered along a route (no subgoal held)
     watchdog_stops: int = 0
     scans_refused: int = 0  # scans whose length is not the ring's
+    refused: int = 0  # impossible messages: advice from the future, a lockstep tick jump
 
 
 class AgentNode:
@@ -174,6 +176,11 @@ class AgentNode:
             rid = self.config.robot.id
             self._expected_subgoals[msg.tick] = msg.subgoals.get(rid, 0) + msg.routes.get(rid, 0)
         elif isinstance(msg, Tick) and key == self.k_tick:
+            last = self._tick.tick if self._tick is not None else None
+            if self.config.mode == "lockstep" and last is not None and msg.tick not in (last, last + 1):
+                self.counters.refused += 1  # lockstep ticks come one by one: a jump is not the world
+                log.warning("tick %d after tick %d refused", msg.tick, last)
+                return []
             self._tick = msg
             if msg.final:
                 self.done = True
@@ -210,10 +217,16 @@ class AgentNode:
         self._offer_downlink(msg, now)
 
     def _offer_downlink(self, msg: Subgoal | Route, now: float) -> None:
-        """A subgoal or route from the workcell enters the modem (from anyone else: dropped)."""
+        """A subgoal or route from the workcell enters the modem (from anyone else, or stamped
+        later than the newest tick plus FUTURE_SLACK_S: dropped and counted)."""
         if msg.sender != self.config.workcell_id:
             self.counters.subgoals_unknown_sender += 1
             log.warning("%s from unknown sender %r dropped", msg.type, msg.sender)
+            return
+        newest = self._tick.t_sim if self._tick is not None else 0.0
+        if msg.t_sim > newest + FUTURE_SLACK_S:
+            self.counters.refused += 1
+            log.warning("%s stamped t=%.1f s, ahead of the world (t=%.1f s), refused", msg.type, msg.t_sim, newest)
             return
         t_sent = msg.t_sim if self.config.mode == "lockstep" else now
         self._arrived_subgoals[msg.tick] = self._arrived_subgoals.get(msg.tick, 0) + 1

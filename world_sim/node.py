@@ -85,6 +85,7 @@ class WorldNode:
         self._waiting_since: float | None = None  # clock time the world began to wait on the workcell alone
         self.workcell_degraded: list[dict[str, Any]] = []  # intervals it was left out
         self.late_commands = 0
+        self.refused = 0  # messages refused as impossible (a TickDone from the future)
         self.command_timeouts = 0  # robots stopped because their commands stopped (real time)
         self._cmd_at: dict[str, float] = {}  # robot id -> clock time of its last fresh command
         self.t_wall_start: float | None = None
@@ -128,6 +129,10 @@ class WorldNode:
             if msg.tick == self.world.tick:
                 self._commands[robot] = msg
         elif isinstance(msg, TickDone) and key == self._k_done:
+            if msg.tick > self.world.tick:  # no workcell can be done with a tick the world has not sent
+                self.refused += 1
+                log.warning("TickDone %d from the future (world at tick %d) refused", msg.tick, self.world.tick)
+                return []
             self._workcell_done = max(self._workcell_done, msg.tick)
             if not self._workcell_live and self.config.workcell and keys.WORKCELL in self._present:
                 self._workcell_back("it answers again")
@@ -281,6 +286,7 @@ class WorldNode:
             "ticks": self.world.tick,
             "late_commands": self.late_commands,
             "command_timeouts": self.command_timeouts,
+            "refused": self.refused,
             "workcell_degraded": self.workcell_degraded,
             "wall_time_s": (now - start) if start is not None else 0.0,
             "failure": self.failure,

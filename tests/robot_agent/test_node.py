@@ -169,8 +169,19 @@ def test_a_scan_of_the_wrong_length_is_refused_and_counted() -> None:
 def test_a_subgoal_is_never_held_longer_than_the_cap() -> None:
     n = node()
     subgoal(n, 0.0, valid_until=60.0)  # claims a minute
-    for k in range(0, 29):
+    for k in range(0, 31):  # held up to 3.0 s after it was sent
         out = frame(n, k, workcell=False)
         assert first(out, VelocityCommand).subgoal is not None
-    out = frame(n, 31, workcell=False)  # 3.1 s after it was sent: dropped, whatever it said
+    out = frame(n, 31, workcell=False)  # 3.1 s: dropped, whatever it said
     assert first(out, VelocityCommand).subgoal is None and n.counters.subgoals_stale == 1
+
+
+def test_advice_from_the_future_and_lockstep_tick_jumps_are_refused() -> None:
+    n = node()
+    frame(n, 0, workcell=False)
+    subgoal(n, 50.0, valid_until=60.0)  # stamped 50 s ahead of the world
+    assert n.counters.refused == 1 and n.downlink.stats.sent == 0
+    jump = n.on_message(keys.sim_key(CELL, "tick"), Tick(sender="world", t_sim=100.0, tick=1000, dt_s=0.1,
+                                                          robots=("amr1",), workcell=False), 0.0)
+    assert jump == [] and n.counters.refused == 2
+    assert frame(n, 1, workcell=False) != []  # the real next tick is served

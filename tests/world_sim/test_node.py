@@ -138,3 +138,11 @@ def test_a_workcell_that_goes_away_leaves_the_robots_to_themselves() -> None:
     assert n.workcell_degraded[0]["why"] == "went away"
     n.on_alive("agent", "amr1", False, 1.2)  # an agent going away still ends the run
     assert n.done and "agent amr1 went away" in (n.failure or "")
+
+
+def test_a_tick_done_from_the_future_is_refused() -> None:
+    n = _running()
+    n.on_message(keys.sim_key(CELL, "tick_done"), _done(10**9), 1.0)  # would stop it ever waiting again
+    assert n.refused == 1
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0) == []  # still waits for TickDone 0
+    assert tick_of(n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 1.1)).tick == 1
