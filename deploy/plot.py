@@ -5,7 +5,7 @@ subgoals were applied and which obstacle caused each intervention, and the colli
 
     draw_map(load_scenario("table1"), read_trajectory("runs/t1/trajectory.csv"), "runs/t1/map.png")
     draw_map(load_scenario("shop_floor"), [], "layout.png")  # the layout alone
-    # read_trajectory: world_sim.recorder
+    # (read_trajectory is world_sim.recorder.read_trajectory)
 """
 
 from __future__ import annotations
