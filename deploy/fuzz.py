@@ -1,0 +1,187 @@
+"""Fuzz the nodes: random payloads and valid-but-wrong messages on every key they listen to.
+
+Each of the three nodes of table1 (world, agent, workcell) is hosted exactly as in a run
+(:class:`protocol.runtime.NodeHost`, the world already ticking) and fed, on keys drawn from its
+own patterns: random byte strings and bit-flipped valid encodings (which must all be counted as
+bad messages, exactly), then messages that decode but are wrong (every message type, random
+field values, wrong robots, ticks from the past and the future, scans of the wrong length).
+No fuzzed Tick says ``final``: a forged final tick does end a node (only an authenticated bus
+keeps strangers from sending one), and a node that has ended would hear nothing more.
+Nothing may raise, and the bad-message counter must equal the number of payloads that do not
+decode. Seeded: the same counts and seed give the same run.
+
+    python -m deploy.fuzz --payloads 100000 --messages 10000     # the long run (about a minute)
+    report = fuzz_nodes(payloads=2000, messages=500, seed=0)     # the short one, in the tests
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cell.scenario import load_scenario
+from deploy.children import RunSpec, child_plan
+from protocol import keys
+from protocol.codec import ProtocolError, decode, encode
+from protocol.messages import (
+    Heartbeat,
+    Message,
+    ObstacleTrack,
+    RobotReport,
+    RobotState,
+    Route,
+    SonarScan,
+    Subgoal,
+    Tick,
+    TickDone,
+    VelocityCommand,
+)
+from protocol.runtime import NodeHost
+from robot_agent import main as agent_main
+from workcell_server import main as workcell_main
+from world_sim import main as world_main
+
+CELL = "cell1"
+IDS = ("amr1", "amr2", "obs1", "workcell", "world", "agent.amr1", "x")
+
+
+@dataclass(frozen=True)
+class FuzzReport:
+    """What one fuzz run fed and what the nodes counted."""
+
+    payloads: int  # random or corrupted byte strings fed to each node
+    undecodable: int  # of them, those the codec refuses
+    messages: int  # valid-but-wrong messages fed to each node
+    bad_counted: dict[str, int]  # node -> bad messages it counted
+    errors: dict[str, str | None]  # node -> the exception it raised (None: none)
+    still_serving: dict[str, bool]  # node -> not ended by what it was fed (so all of it was exercised)
+    wall_s: float
+
+    @property
+    def ok(self) -> bool:
+        return (all(e is None for e in self.errors.values()) and all(self.still_serving.values())
+                and all(n == self.undecodable for n in self.bad_counted.values()))
+
+
+def _hosts() -> dict[str, NodeHost]:
+    scenario = load_scenario("table1")
+    world, agent, wc = child_plan(RunSpec(scenario_arg="table1"), scenario, None, None)
+    nodes = {"world": world_main.build_node(world.args(), scenario),
+             "agent": agent_main.build_node(agent.args(), scenario),
+             "workcell": workcell_main.build_node(wc.args(), scenario)}
+    hosts = {name: NodeHost(node, lambda key, payload: None, CELL, heartbeat_s=None) for name, node in nodes.items()}
+    for h in hosts.values():
+        h.start()
+    for ident in (keys.agent_identity("amr1"), keys.WORKCELL):  # the world is ticking
+        hosts["world"].alive(ident.alive_key(CELL), True)
+    return hosts
+
+
+def _keys_for(host: NodeHost) -> list[str]:
+    """Concrete keys matching the node's patterns (wildcards filled with known and unknown ids)."""
+    out = []
+    for p in host.node.patterns():
+        out += [p.replace("*", i) for i in ("amr1", "amr2", "obs1")] if "*" in p else [p]
+    return out
+
+
+def _payloads(rng: np.random.Generator, n: int) -> list[bytes]:
+    valid = encode(RobotState(sender="world", robot_id="amr1", tick=0, x=3.0, y=0.1, theta=1.57, v=0.0, omega=0.0))
+    out = []
+    for _ in range(n):
+        if rng.random() < 0.5:
+            out.append(rng.integers(0, 256, int(rng.integers(0, 200)), dtype=np.uint8).tobytes())
+        else:
+            b = bytearray(valid)
+            for _ in range(int(rng.integers(1, 4))):
+                b[int(rng.integers(0, len(b)))] ^= 1 << int(rng.integers(0, 8))
+            out.append(bytes(b))
+    return out
+
+
+def _num(rng: np.random.Generator) -> float:
+    return float(rng.choice([0.0, -1.0, 1e9, -1e9, rng.normal(0, 10), 1e-12]))
+
+
+def _message(rng: np.random.Generator) -> Message:
+    """A message that decodes but may be wrong for whoever gets it."""
+    h = {"sender": str(rng.choice(IDS)), "seq": int(rng.integers(0, 2**31)), "t_sim": abs(_num(rng)),
+         "t_wall": _num(rng)}
+    tick = int(rng.choice([0, 1, 2, 5, 10**6, 2**40]))
+    rid = str(rng.choice(IDS[:3]))
+    kind = int(rng.integers(0, 11))
+    xy = (_num(rng), _num(rng))
+    if kind == 0:
+        return Tick(**h, tick=tick, dt_s=float(rng.choice([0.1, 1e-3, 5.0])), robots=(rid,),
+                    obstacles=("obs1",), workcell=bool(rng.integers(0, 2)))  # final=True ends a node: see the module
+    if kind == 1:
+        return RobotState(**h, robot_id=rid, tick=tick, x=xy[0], y=xy[1], theta=_num(rng), v=_num(rng),
+                          omega=_num(rng))
+    if kind == 2:
+        return SonarScan(**h, robot_id=rid, tick=tick, ranges=tuple(abs(_num(rng)) for _ in range(int(rng.integers(1, 40)))))
+    if kind == 3:
+        return VelocityCommand(**h, robot_id=rid, tick=tick, v=_num(rng), omega=_num(rng))
+    if kind == 4:
+        return RobotReport(**h, robot_id=rid, tick=tick, x=xy[0], y=xy[1], theta=0.0, v=_num(rng), omega=0.0,
+                           goal=xy, max_speed=abs(_num(rng)), max_turn_rate=1.0, radius=abs(_num(rng)))
+    if kind == 5:
+        return ObstacleTrack(**h, obstacle_id=str(rng.choice(IDS)), tick=tick, x=xy[0], y=xy[1], vx=_num(rng),
+                             vy=_num(rng), radius=abs(_num(rng)))
+    if kind == 6:
+        return Subgoal(**h, robot_id=rid, tick=tick, x=xy[0], y=xy[1], advised_speed=abs(_num(rng)),
+                       valid_until=abs(_num(rng)), c_min=math.inf)
+    if kind == 7:
+        pts = tuple((_num(rng), _num(rng)) for _ in range(int(rng.integers(2, 20))))
+        return Route(**h, robot_id=rid, tick=tick, version=int(rng.integers(1, 2**31)), valid_from=abs(_num(rng)),
+                     goal=xy, waypoints=pts)
+    if kind == 8:
+        return TickDone(**h, tick=tick, subgoals={rid: int(rng.integers(0, 5))}, routes={rid: int(rng.integers(0, 5))})
+    return Heartbeat(**h, role=str(rng.choice(["world", "agent", "workcell", "harness"])))
+
+
+def fuzz_nodes(payloads: int, messages: int, seed: int = 0) -> FuzzReport:
+    """Feed every node ``payloads`` bad byte strings and ``messages`` wrong messages (bounded)."""
+    rng = np.random.default_rng([seed, 7])
+    t0 = time.monotonic()
+    hosts = _hosts()
+    data = _payloads(rng, payloads)
+    undecodable = 0
+    for b in data:
+        try:
+            decode(b)
+        except ProtocolError:
+            undecodable += 1
+    wrong = [encode(_message(rng)) for _ in range(messages)]
+    for host in hosts.values():
+        ks = _keys_for(host)
+        for i, b in enumerate(data):
+            host.sample(ks[i % len(ks)], b)
+        for i, b in enumerate(wrong):
+            host.sample(ks[(i * 7 + 3) % len(ks)], b)
+    return FuzzReport(payloads, undecodable, messages, {n: h.bad.count for n, h in hosts.items()},
+                      {n: None if h.error is None else repr(h.error) for n, h in hosts.items()},
+                      {n: not h.finished for n, h in hosts.items()}, time.monotonic() - t0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m deploy.fuzz", description=__doc__.splitlines()[0])
+    p.add_argument("--payloads", type=int, default=100_000)
+    p.add_argument("--messages", type=int, default=10_000)
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    r = fuzz_nodes(a.payloads, a.messages, a.seed)
+    print(f"fed each node {r.payloads} bad payloads ({r.undecodable} undecodable) and {r.messages} wrong messages "
+          f"in {r.wall_s:.1f} s")
+    for name in r.bad_counted:
+        print(f"  {name}: counted {r.bad_counted[name]} bad, error: {r.errors[name] or 'none'}, "
+              f"still serving: {r.still_serving[name]}")
+    print("OK" if r.ok else "FAILED")
+    return 0 if r.ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,12 @@
+"""A short fuzz run of every node (the long one: python -m deploy.fuzz)."""
+
+from __future__ import annotations
+
+from deploy.fuzz import fuzz_nodes
+
+
+def test_random_and_wrong_messages_crash_nothing_and_are_counted_exactly() -> None:
+    r = fuzz_nodes(payloads=3000, messages=1000, seed=1)
+    assert r.errors == {"world": None, "agent": None, "workcell": None}
+    assert r.undecodable > 2000 and r.bad_counted == dict.fromkeys(("world", "agent", "workcell"), r.undecodable)
+    assert all(r.still_serving.values()) and r.ok
