@@ -133,7 +133,7 @@ def ping_pong(children: Children, pong_flags: list[str], ping_flags: list[str], 
 
 def rtt_hub(count: int, variant: str = "callback", express: bool = False) -> dict[str, float]:
     """Round trip between two Zenoh clients through a router, as the harness wires the system."""
-    hub, endpoint = open_hub()
+    hub, endpoint, _ = open_hub()
     try:
         with Children() as children:
             flags = ["--connect", endpoint, "--zenoh-mode", "client"]

@@ -79,6 +79,8 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--workcell-knows", choices=workcell_main.KNOWLEDGE, default=workcell_main.DEFAULT_KNOWLEDGE,
                    help="what the workcell knows: vehicle tracks only (the paper), + the layout (routes the robot "
                         "through the aisles), + the known vehicles' routes (default)")
+    p.add_argument("--insecure", action="store_true",
+                   help="plain TCP on loopback: no certificates, no access control (default: mutual TLS + ACL)")
     p.add_argument("--record", type=Path, default=None, metavar="FILE.mcap",
                    help="record every bus message (JSON, sim-time stamps) into an MCAP file")
     p.add_argument("--seed", type=seed, default=None, help="run seed (default: the scenario's)")
@@ -119,23 +121,31 @@ class ChildSpec:
         return self.parser.parse_args(self.argv)
 
 
-def child_plan(spec: RunSpec, scenario: Scenario, endpoint: str | None, out: Path | None) -> list[ChildSpec]:
-    """Every child of the run: world_sim, one robot_agent per robot, workcell_server (if any)."""
+def child_plan(spec: RunSpec, scenario: Scenario, endpoint: str | None, out: Path | None,
+               configs: dict[str, Path] | None = None) -> list[ChildSpec]:
+    """Every child of the run: world_sim, one robot_agent per robot, workcell_server (if any);
+    ``configs`` (identity -> Zenoh config, deploy.certs) gives each its certificate."""
     common: dict[str, Any] = {"mode": spec.mode, "cell": spec.cell, "out": out}
     if endpoint is not None:
         common.update(connect=[endpoint], zenoh_mode="client")
+    configs = configs or {}
+
+    def conf(ident: Identity) -> dict[str, Any]:
+        return {"zenoh_config": str(configs[ident.name])} if ident.name in configs else {}
+
     link = {"latency_ms": spec.latency_ms, "jitter_ms": spec.jitter_ms, "loss": spec.loss, "burst": spec.burst}
     wp, ap, cp = world_main.build_parser(), agent_main.build_parser(), workcell_main.build_parser()
     plan = [ChildSpec("world_sim", "world_sim", child_argv(
         wp, scenario=spec.scenario_arg, seed=spec.seed, speed=spec.speed, no_workcell=not spec.workcell,
-        **common), keys.WORLD, wp)]
+        **common, **conf(keys.WORLD)), keys.WORLD, wp)]
     for r in scenario.robots:
         argv = child_argv(ap, scenario=spec.scenario_arg, robot=r.id, planner=spec.planner, seed=spec.seed,
-                          **link, **common)
+                          **link, **common, **conf(keys.agent_identity(r.id)))
         plan.append(ChildSpec(f"robot_agent.{r.id}", "robot_agent", argv, keys.agent_identity(r.id), ap))
     if spec.workcell:
         seed = spec.seed if spec.seed is not None else scenario.seed
         argv = child_argv(cp, seed=seed, horizon=spec.horizon, strategy=spec.workcell_strategy,
-                          workcell_knows=spec.workcell_knows, cell_file=spec.scenario_arg, **link, **common)
+                          workcell_knows=spec.workcell_knows, cell_file=spec.scenario_arg, **link, **common,
+                          **conf(keys.WORKCELL))
         plan.append(ChildSpec("workcell_server", "workcell_server", argv, keys.WORKCELL, cp))
     return plan

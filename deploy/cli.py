@@ -19,6 +19,7 @@ from pathlib import Path
 
 from cell.routing import NoRouteError
 from cell.scenario import ScenarioError, list_scenarios, load_scenario
+from deploy.certs import add_certs_parser, cmd_certs
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
 from deploy.plot import draw_map
@@ -42,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("recording", type=Path, help="FILE.mcap written by run/sweep --record")
     rp.add_argument("--out", type=Path, required=True, help="output folder for map.png and trajectory.csv")
     add_sweep_parser(sub)
+    add_certs_parser(sub)
     add_report_parser(sub)
     return p
 
@@ -61,7 +63,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"deploy: {exc}", file=sys.stderr)
         return EXIT_USAGE
     options = spec.options(scenario)
-    opts = RunOptions(spec, scenario, out, quiet=args.quiet, record=args.record, record_metadata=options)
+    opts = RunOptions(spec, scenario, out, quiet=args.quiet, record=args.record, record_metadata=options,
+                      insecure=args.insecure)
     stop = threading.Event()
     install_stop_signals(stop)
     result = run(opts, stop)
@@ -101,6 +104,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_replay(args)
     if args.command == "sweep":
         return cmd_sweep(args)
+    if args.command == "certs":
+        return cmd_certs(args)
     if args.command == "report":
         return cmd_report(args)
     return EXIT_USAGE

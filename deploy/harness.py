@@ -27,6 +27,7 @@ from typing import Any
 import zenoh
 
 from cell.scenario import Scenario
+from deploy.certs import make_certs
 from deploy.children import ChildSpec, RunSpec, child_plan
 from deploy.procs import ProcessGroup
 from deploy.record import BusRecorder
@@ -49,6 +50,7 @@ class RunOptions:
     quiet: bool = False
     record: Path | None = None  # MCAP file to record every bus message into
     record_metadata: dict[str, Any] = field(default_factory=dict)  # run options stored in the recording
+    insecure: bool = False  # plain TCP, no certificates, no access control
 
 
 @dataclass
@@ -76,13 +78,24 @@ def hub_config(endpoint: str) -> zenoh.Config:
     return conf
 
 
-def open_hub() -> tuple[zenoh.Session, str]:
-    """Open the hub on a free port (a few tries, in case another process takes the port first)."""
+def open_hub(secure: tuple[Path, list[str], str] | None = None) -> tuple[zenoh.Session, str, dict[str, Path]]:
+    """Open the hub on a free port (a few tries, in case another process takes the port first).
+
+    With ``secure = (folder, robot ids, cell)`` it is a TLS router with access control: a fresh
+    CA and every identity's certificate and config are written to the folder (deploy.certs) and
+    returned, identity -> config file.
+    """
     last: Exception | None = None
     for _ in range(5):
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        port = free_port()
         try:
-            return zenoh.open(hub_config(endpoint)), endpoint
+            if secure is None:
+                endpoint = f"tcp/127.0.0.1:{port}"
+                return zenoh.open(hub_config(endpoint)), endpoint, {}
+            folder, robots, cell = secure
+            endpoint = f"tls/localhost:{port}"
+            configs = make_certs(folder, robots, cell, endpoint, router="hub")
+            return zenoh.open(zenoh.Config.from_file(str(configs["hub"]))), endpoint, configs
         except Exception as exc:  # zenoh.ZError when the port was taken meanwhile
             last = exc
     raise RuntimeError(f"could not open the Zenoh hub on a free loopback port: {last}")
@@ -154,11 +167,11 @@ def _watch_liveliness(hub: zenoh.Session, cell: str, events: queue.SimpleQueue) 
     return hub.liveliness().declare_subscriber(keys.alive_pattern(cell), on_alive, history=True)
 
 
-def _supervise(opts: RunOptions, endpoint: str, events: queue.SimpleQueue, stop: threading.Event,
-               t0: float) -> tuple[int, str | None, list[dict[str, Any]], float | None]:
+def _supervise(opts: RunOptions, endpoint: str, configs: dict[str, Path], events: queue.SimpleQueue,
+               stop: threading.Event, t0: float) -> tuple[int, str | None, list[dict[str, Any]], float | None]:
     """Start every child, wait for the end, stop every child: (exit code, failure, processes, ready_s)."""
     with ProcessGroup(opts.out / "logs") as group:
-        plan = child_plan(opts.spec, opts.scenario, endpoint, opts.out)
+        plan = child_plan(opts.spec, opts.scenario, endpoint, opts.out, configs)
         for c in plan:
             group.start(c.name, c.module, c.argv)
         watch = _Watch(plan, group, t0, opts.quiet)
@@ -185,7 +198,8 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     opts.out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     events: queue.SimpleQueue[tuple[str, str, bool]] = queue.SimpleQueue()
-    hub, endpoint = open_hub()
+    secure = None if opts.insecure else (opts.out / "certs", [r.id for r in opts.scenario.robots], opts.spec.cell)
+    hub, endpoint, configs = open_hub(secure)
     recorder: BusRecorder | None = None
     recording: dict[str, Any] | None = None
     try:
@@ -193,7 +207,7 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
             recorder = BusRecorder(opts.record, opts.scenario, opts.record_metadata)
             recorder.attach(hub, opts.spec.cell)
         alive_sub = _watch_liveliness(hub, opts.spec.cell, events)
-        exit_code, failure, processes, ready_s = _supervise(opts, endpoint, events, stop, t0)
+        exit_code, failure, processes, ready_s = _supervise(opts, endpoint, configs, events, stop, t0)
         alive_sub.undeclare()
     finally:
         if recorder is not None:

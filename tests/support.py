@@ -71,7 +71,7 @@ class Hub:
 
 @pytest.fixture
 def hub() -> Iterator[Hub]:
-    session, endpoint = open_hub()
+    session, endpoint, _ = open_hub()
     try:
         yield Hub(session, endpoint)
     finally:
