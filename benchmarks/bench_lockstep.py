@@ -87,7 +87,8 @@ class Children:
 
 def run_lockstep(planner: str, out: Path) -> tuple[int, float, str]:
     """One lockstep run of the scenario: (ticks, wall time [s], sha256 of trajectory.csv)."""
-    argv = ["-m", "deploy", "run", SCENARIO, "--planner", planner, "--quiet", "--no-map", "--out", str(out)]
+    argv = ["-m", "deploy", "run", SCENARIO, "--planner", planner, "--quiet", "--no-map", "--insecure",
+            "--out", str(out)]  # plain TCP, like the raw round trips it is compared with
     with Children() as children:
         proc = children.start(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         try:
