@@ -49,15 +49,15 @@ def _write_key(key: ec.EllipticCurvePrivateKey, path: Path) -> None:
 
 
 def _cert(cn: str, key: ec.EllipticCurvePrivateKey, issuer: x509.Name, signer: ec.EllipticCurvePrivateKey,
-          ca: bool) -> x509.Certificate:
+          ca: bool, addresses: Sequence[str] = ("127.0.0.1",)) -> x509.Certificate:
     now = datetime.datetime.now(datetime.UTC)
     b = (x509.CertificateBuilder().subject_name(_name(cn)).issuer_name(issuer).public_key(key.public_key())
          .serial_number(x509.random_serial_number()).not_valid_before(now - datetime.timedelta(minutes=5))
          .not_valid_after(now + datetime.timedelta(days=VALID_DAYS))
          .add_extension(x509.BasicConstraints(ca=ca, path_length=None), critical=True))
     if not ca:
-        b = b.add_extension(x509.SubjectAlternativeName(
-            [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]), critical=False)
+        names = [x509.DNSName("localhost"), *(x509.IPAddress(ipaddress.ip_address(a)) for a in addresses)]
+        b = b.add_extension(x509.SubjectAlternativeName(names), critical=False)
     return b.sign(signer, hashes.SHA256())
 
 
@@ -131,8 +131,9 @@ def zenoh_config(d: Path, ident: str, endpoint: str, cell: str, robots: Sequence
 
 
 def make_certs(out: Path, robots: Sequence[str], cell: str = "cell1", endpoint: str = DEFAULT_ENDPOINT,
-               router: str = ROUTER) -> dict[str, Path]:
-    """Write the CA, every identity's key and certificate and its Zenoh config into ``out``.
+               router: str = ROUTER, addresses: Sequence[str] = ("127.0.0.1",)) -> dict[str, Path]:
+    """Write the CA, every identity's key and certificate and its Zenoh config into ``out``
+    (certificates valid for ``localhost`` and ``addresses``, the router's IP addresses).
 
     Returns:
         identity -> its config file.
@@ -151,7 +152,7 @@ def make_certs(out: Path, robots: Sequence[str], cell: str = "cell1", endpoint: 
     for ident in _grants(cell, robots):
         key = ec.generate_private_key(ec.SECP256R1())
         _write_key(key, out / f"{ident}.key")
-        (out / f"{ident}.pem").write_bytes(_cert(ident, key, ca.subject, ca_key, ca=False).public_bytes(
+        (out / f"{ident}.pem").write_bytes(_cert(ident, key, ca.subject, ca_key, ca=False, addresses=addresses).public_bytes(
             serialization.Encoding.PEM))
         path = out / f"{ident}.json5"
         path.write_text(json.dumps(zenoh_config(out, ident, endpoint, cell, robots, ident == router), indent=2))
