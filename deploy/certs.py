@@ -166,13 +166,15 @@ def add_certs_parser(sub: Any) -> None:
     c.add_argument("--robots", default="amr1", help="comma-separated robot ids (default amr1)")
     c.add_argument("--cell", default="cell1", help="cell name in the keys the ACL grants")
     c.add_argument("--endpoint", default=DEFAULT_ENDPOINT, help="the router's TLS endpoint (default %(default)s)")
+    c.add_argument("--address", action="append", default=[], metavar="IP",
+                   help="an IP address of the router the certificates must name (repeatable; 127.0.0.1 always)")
 
 
 def cmd_certs(args: argparse.Namespace) -> int:
     robots = [r.strip() for r in args.robots.split(",") if r.strip()]
     try:
-        configs = make_certs(args.out, robots, args.cell, args.endpoint)
-    except (ValueError, OSError) as exc:
+        configs = make_certs(args.out, robots, args.cell, args.endpoint, addresses=["127.0.0.1", *args.address])
+    except (ValueError, OSError) as exc:  # a bad name, a bad --address, an unwritable --out
         print(f"deploy certs: {exc}", file=sys.stderr)
         return EXIT_USAGE
     print(f"wrote a CA and {len(configs)} identities to {args.out}: {', '.join(configs)}")
