@@ -35,6 +35,7 @@ __all__ = [
     "World",
 ]
 
+CULL_ABOVE = 256  # wall segments: above this many, only those near a robot are cast and measured
 CONTACT_TOL_M = 1e-9  # [m] boundaries closer than this count as touching (a collision)
 TIME_TOL_S = 1e-9  # [s] slack when comparing tick * dt with the duration
 WALL_ID = "wall"
@@ -100,6 +101,9 @@ class World:
         self._rng = np.random.default_rng(self.seed)
         self._dt = scenario.dt_s
         self._segments = scenario.wall_segments()  # (K, 4) [m], fixed
+        lo, hi = np.minimum(self._segments[:, :2], self._segments[:, 2:]), np.maximum(self._segments[:, :2],
+                                                                                       self._segments[:, 2:])
+        self._seg_box = np.hstack((lo, hi))  # (K, 4) [xmin, ymin, xmax, ymax] of each segment
         self._robots = scenario.robots
         self._index = {r.id: i for i, r in enumerate(self._robots)}
         n = len(self._robots)
@@ -172,13 +176,27 @@ class World:
         robots = np.column_stack((self._pose[keep, :2], self._radius[keep]))
         return np.vstack((self._obs[:, [0, 1, 4]], robots))
 
+    def _near(self, i: int, reach_m: float) -> np.ndarray:
+        """The wall segments whose bounding box comes within ``reach_m`` of robot ``i`` (all of
+        them in a small layout: a large one is culled, so 100,000 walls cost what the nearby do)."""
+        if self._segments.shape[0] <= CULL_ABOVE:
+            return self._segments
+        x, y = self._pose[i, 0], self._pose[i, 1]
+        b = self._seg_box
+        near = (b[:, 2] >= x - reach_m) & (b[:, 0] <= x + reach_m) & (b[:, 3] >= y - reach_m) & (b[:, 1] <= y + reach_m)
+        return self._segments[near]
+
     def _gaps(self, i: int) -> tuple[float, str | None]:
         """Smallest boundary gap [m] of robot ``i`` and the id of what it is closest to."""
         p, r = self._pose[i, :2], self._radius[i]
         best, who = math.inf, None
         if self._segments.shape[0]:
-            g = float(point_segment_distances(p, self._segments).min()) - r
-            best, who = g, WALL_ID
+            reach = self.scenario.sonar.max_range_m + r
+            near = self._near(i, reach)
+            d = float(point_segment_distances(p, near).min()) if near.shape[0] else math.inf
+            if d > reach and near is not self._segments:  # none near: the nearest wall is farther
+                d = float(point_segment_distances(p, self._segments).min())
+            best, who = d - r, WALL_ID
         for j, o in enumerate(self.scenario.obstacles):
             g = math.hypot(*(self._obs[j, :2] - p)) - r - o.radius_m
             if g < best:
@@ -203,7 +221,8 @@ class World:
         spec = self.scenario.sonar
         self._sonar = []
         for i in range(len(self._robots)):  # fixed order -> fixed RNG draws
-            true = cast_ring(self._pose[i], self._radius[i], spec, self._segments, self._circles(i))
+            near = self._near(i, spec.max_range_m + self._radius[i])  # beyond max range nothing is seen
+            true = cast_ring(self._pose[i], self._radius[i], spec, near, self._circles(i))
             self._sonar.append(add_noise(true, spec, self._rng))
         self._record()
 

@@ -135,3 +135,29 @@ def test_table1_straight_run_without_accel_limit_at_8_8s() -> None:
     w = World(scenario_from_dict(d))
     _straight(w)
     assert (w.events[0].other_id, w.events[0].t) == ("obs1", pytest.approx(8.8))
+
+
+def test_culling_a_large_wall_set_changes_nothing(monkeypatch) -> None:
+    """Above CULL_ABOVE segments only the nearby ones are cast and measured: same rows as all."""
+    import numpy as np
+
+    import world_sim.world as world_mod
+    from cell.scenario import load_scenario, scenario_from_dict, scenario_to_yaml_dict
+
+    d = scenario_to_yaml_dict(load_scenario("table1"))
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-10.0, 16.0, (400, 2))
+    pts = pts[np.hypot(pts[:, 0] - 3.0, pts[:, 1] - 0.1) > 1.0]  # none on the robot
+    d["walls"] = [[[float(x), float(y)], [float(x + 0.2), float(y + 0.1)]] for x, y in pts]
+    s = scenario_from_dict(d)
+
+    def rows() -> list[dict]:
+        w = World(s, seed=0)
+        for k in range(60):
+            w.step({"amr1": Command(0.3, 0.4 * np.sin(k / 7.0))})
+        return w.trajectory_rows()
+
+    assert len(s.wall_segments()) > world_mod.CULL_ABOVE  # the culled path is the one taken
+    culled = rows()
+    monkeypatch.setattr(world_mod, "CULL_ABOVE", 10**9)  # every segment, every tick
+    assert rows() == culled
