@@ -1,0 +1,53 @@
+"""Faults in lockstep: a 5 s SIGSTOP of each process changes nothing but the wall time (the world
+waits for a frozen agent, the agents wait for a frozen world) or leaves the frozen workcell out
+until it answers again; no hang, the trajectory kept."""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+
+import pytest
+
+from protocol import keys
+from protocol.codec import decode
+from tests.support import wait_for
+
+FREEZE_S = 5.0  # [s] the fault: how long the process is stopped
+
+
+def _run(procs, hub, out, freeze: str | None) -> tuple[int, dict, bytes]:
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--out", str(out)]
+    p = {"world": procs.start("-m", "world_sim", "table1", *common),
+         "agent": procs.start("-m", "robot_agent", "table1", *common),
+         "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
+    if freeze is not None:
+        wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
+        p[freeze].send_signal(signal.SIGSTOP)
+        time.sleep(FREEZE_S)  # the fault itself lasts this long
+        p[freeze].send_signal(signal.SIGCONT)
+    p["world"].communicate(timeout=90)
+    for name in ("agent", "workcell"):
+        p[name].communicate(timeout=20)
+    stats = json.loads((out / "world.json").read_text())
+    return p["world"].returncode, stats, (out / "trajectory.csv").read_bytes()
+
+
+
+
+@pytest.mark.parametrize("frozen", ["agent", "world"])
+def test_a_frozen_agent_or_world_changes_nothing_in_lockstep(procs, hub, tmp_path, frozen) -> None:
+    code, _, base = _run(procs, hub, tmp_path / "clean", None)
+    code_f, stats, traj = _run(procs, hub, tmp_path / "frozen", frozen)
+    assert code == code_f == 0 and stats["failure"] is None
+    assert traj == base  # lockstep: the same trajectory, byte for byte, however long the pause
+
+
+def test_a_frozen_workcell_is_left_out_and_rejoins(procs, hub, tmp_path) -> None:
+    code, stats, traj = _run(procs, hub, tmp_path / "frozen", "workcell")
+    assert code in (0, 3, 4) and stats["failure"] is None
+    (interval,) = stats["workcell_degraded"]  # (the run ends before it wakes; rejoining: test_fail_safe)
+    assert interval["why"].startswith("silent for") and interval["t_start_s"] == pytest.approx(3.0, abs=0.2)
+    assert traj.count(b"\n") > 200  # the whole run is there
