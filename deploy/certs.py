@@ -82,7 +82,8 @@ def _grants(cell: str, robots: Sequence[str]) -> dict[str, tuple[list[str], list
         ident = keys.agent_identity(rid)
         mine = {topic: keys.robot_key(cell, rid, topic) for topic in keys.ROBOT_TOPICS}
         out[ident.name] = ([mine["cmd"], mine["report"], ident.heartbeat_key(cell)],
-                           [mine["state"], mine["sonar"], mine["subgoal"], mine["route"], tick, done],
+                           [mine["state"], mine["sonar"], mine["subgoal"], mine["route"], tick, done,
+                            keys.WORKCELL.heartbeat_key(cell)],
                            ident.alive_key(cell))
     return out
 

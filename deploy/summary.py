@@ -156,6 +156,7 @@ class RunSummary(_Record):
     subgoals: dict[str, SubgoalCounters] = {}
     bad_messages: int = 0
     refused: int = 0  # decoded but impossible: advice or TickDone from the future, tick jumps, bad scans
+    link_silences: int = 0  # times an agent stopped hearing the workcell (no heartbeat for 3 s)
     processes: list[ProcessExit] = []
     robots: dict[str, RobotResult] = {}
     time_ratio: float | None = None  # time to goal / lower bound
@@ -268,6 +269,7 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         bad_messages=sum(int(x.get("bad_messages", 0)) for x in [world, wc or {}, *agents.values()]),
         refused=int(world.get("refused", 0)) + sum(int(a.get("refused", 0)) + int(a.get("scans_refused", 0))
                                                    for a in agents.values()),
+        link_silences=sum(int(a.get("link_silences", 0)) for a in agents.values()),
         processes=[ProcessExit(**p) for p in processes], robots=robots, **_workcell_fields(wc), **harness)
 
 

@@ -25,6 +25,7 @@ from cell.geometry import wrap_angle
 from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment
 from protocol.messages import (
+    Heartbeat,
     Message,
     RobotReport,
     RobotState,
@@ -41,6 +42,7 @@ log = logging.getLogger(__name__)
 STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
 BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
 ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
+LINK_SILENT_S = 3.0  # [s] without a workcell heartbeat: the link is silent
 FUTURE_SLACK_S = 1.0  # [s] advice stamped later than the newest tick by more than this is refused
 MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
@@ -101,6 +103,7 @@ class AgentCounters:
     watchdog_stops: int = 0
     scans_refused: int = 0  # scans whose length is not the ring's
     refused: int = 0  # impossible messages: advice from the future, a lockstep tick jump
+    link_silences: int = 0  # times the workcell fell silent (no heartbeat for LINK_SILENT_S)
 
 
 class AgentNode:
@@ -123,6 +126,9 @@ class AgentNode:
         self.k_tick = keys.sim_key(config.cell, "tick")
         self.k_tick_done = keys.sim_key(config.cell, "tick_done")
         self.k_route = keys.robot_key(config.cell, rid, "route")
+        self.k_beat = keys.WORKCELL.heartbeat_key(config.cell)  # the workcell is alive and reachable
+        self._beat_at: float | None = None  # clock time of its last heartbeat
+        self._silent = False
         self.downlink: ImpairedLink[Subgoal | Route] = ImpairedLink(config.downlink, f"downlink/{rid}")
         self.counters = AgentCounters()
         self.done = False
@@ -143,7 +149,7 @@ class AgentNode:
 
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
-        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_route, self.k_tick, self.k_tick_done]
+        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_route, self.k_tick, self.k_tick_done, self.k_beat]
 
     def start(self, now: float) -> list[tuple[str, Message]]:
         self._last_state_wall = now
@@ -175,6 +181,11 @@ class AgentNode:
             self._workcell_done = max(self._workcell_done, msg.tick)
             rid = self.config.robot.id
             self._expected_subgoals[msg.tick] = msg.subgoals.get(rid, 0) + msg.routes.get(rid, 0)
+        elif isinstance(msg, Heartbeat) and key == self.k_beat:
+            if self._silent:
+                log.info("the workcell is heard again after %.1f s", now - (self._beat_at or now))
+            self._beat_at, self._silent = now, False
+            return []
         elif isinstance(msg, Tick) and key == self.k_tick:
             last = self._tick.tick if self._tick is not None else None
             if self.config.mode == "lockstep" and last is not None and msg.tick not in (last, last + 1):
@@ -189,7 +200,15 @@ class AgentNode:
             return []
         return self._try_act(now)
 
+    def _watch_link(self, now: float) -> None:
+        """A workcell heard before and silent for LINK_SILENT_S: logged and counted, once."""
+        if self._beat_at is not None and not self._silent and now - self._beat_at > LINK_SILENT_S:
+            self._silent = True
+            self.counters.link_silences += 1
+            log.warning("no heartbeat from the workcell for %.1f s: driving on alone", now - self._beat_at)
+
     def on_timer(self, now: float) -> list[tuple[str, Message]]:
+        self._watch_link(now)
         if (self.config.mode == "realtime" and not self._stopped_by_watchdog and self._state is not None
                 and now - self._last_state_wall > STATE_TIMEOUT_S):
             self._stopped_by_watchdog = True

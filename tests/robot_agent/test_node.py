@@ -9,6 +9,7 @@ import pytest
 from protocol import keys
 from protocol.link import LinkImpairment
 from protocol.messages import (
+    Heartbeat,
     RobotReport,
     RobotState,
     SonarScan,
@@ -185,3 +186,17 @@ def test_advice_from_the_future_and_lockstep_tick_jumps_are_refused() -> None:
                                                           robots=("amr1",), workcell=False), 0.0)
     assert jump == [] and n.counters.refused == 2
     assert frame(n, 1, workcell=False) != []  # the real next tick is served
+
+
+def test_a_silent_workcell_is_noticed_once_and_its_return_too() -> None:
+    n = node()
+    beat = Heartbeat(sender="workcell", role="workcell")
+    n.on_message(keys.WORKCELL.heartbeat_key(CELL), beat, 10.0)
+    n.on_timer(12.0)
+    assert n.counters.link_silences == 0
+    n.on_timer(13.5)  # 3.5 s without a heartbeat
+    n.on_timer(20.0)
+    assert n.counters.link_silences == 1  # counted once per silence
+    n.on_message(keys.WORKCELL.heartbeat_key(CELL), beat, 21.0)
+    n.on_timer(30.0)
+    assert n.counters.link_silences == 2
