@@ -20,6 +20,7 @@ __all__ = [
     "arc_pose",
     "point_segment_distances",
     "sensor_angles",
+    "time_from_rest_s",
     "unicycle_step",
     "wrap_angle",
 ]
@@ -79,6 +80,14 @@ def unicycle_step(pose: np.ndarray, v_mps: float, omega_radps: float, dt_s: floa
     """One step of :func:`arc_pose` for a ``(3,)`` pose ``[x, y, theta]``; theta wrapped."""
     x, y, th = arc_pose(float(pose[0]), float(pose[1]), float(pose[2]), v_mps, omega_radps, dt_s)
     return np.array([float(x), float(y), wrap_angle(float(th))])
+
+
+def time_from_rest_s(dist_m: float, v_max_mps: float, accel_mps2: float) -> float:
+    """[s] to cover ``dist_m`` from rest, accelerating at ``accel_mps2`` up to ``v_max_mps``."""
+    d_acc = v_max_mps * v_max_mps / (2 * accel_mps2)
+    if dist_m <= d_acc:
+        return math.sqrt(2 * dist_m / accel_mps2)
+    return v_max_mps / accel_mps2 + (dist_m - d_acc) / v_max_mps
 
 
 def point_segment_distances(point: np.ndarray, segments: np.ndarray) -> np.ndarray:

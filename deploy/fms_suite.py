@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from shapely.geometry import LineString, Polygon
 
+from cell.geometry import time_from_rest_s
 from cell.scenario import Scenario, scenario_from_dict
 
 __all__ = ["FMS_RE", "FMS_SEED", "Layout", "fms_scenario", "fms_suite_size", "generate_fms_suite"]
@@ -179,17 +180,9 @@ class Route:
             t = float(np.dot(q - a, (b - a) / seg))
             off = (b - a)[0] * (q - a)[1] - (b - a)[1] * (q - a)[0]  # [m^2] 2-D cross product
             if abs(off) / seg < 1e-6 and -1e-9 <= t <= seg + 1e-9:
-                return _time_s(s + t, self.v_max_mps) + CORNER_S * corners
+                return time_from_rest_s(s + t, self.v_max_mps, ACCEL_MPS2) + CORNER_S * corners
             s, corners = s + seg, corners + 1
         raise ValueError(f"point {q.tolist()} is not on the route")
-
-
-def _time_s(dist_m: float, v_max: float) -> float:
-    """[s] time to cover dist_m from rest at ACCEL_MPS2 up to v_max (as the random suite)."""
-    d_acc = v_max * v_max / (2 * ACCEL_MPS2)
-    if dist_m <= d_acc:
-        return math.sqrt(2 * dist_m / ACCEL_MPS2)
-    return v_max / ACCEL_MPS2 + (dist_m - d_acc) / v_max
 
 
 def nominal_route(layout: Layout, start: Port, goal: Port, v_max: float) -> Route:

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from cell.geometry import time_from_rest_s
 from cell.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
 from deploy.fms_suite import FMS_RE, generate_fms_suite
 
@@ -72,14 +73,6 @@ def _in_area(p: np.ndarray) -> bool:
     return bool(np.all(p >= -AREA_SLACK_M) and np.all(p <= AREA_M + AREA_SLACK_M))
 
 
-def _time_to(dist_m: float, v_max: float) -> float:
-    """[s] time for the robot to cover dist_m from rest at ACCEL_MPS2 up to v_max."""
-    d_acc = v_max * v_max / (2 * ACCEL_MPS2)
-    if dist_m <= d_acc:
-        return math.sqrt(2 * dist_m / ACCEL_MPS2)
-    return v_max / ACCEL_MPS2 + (dist_m - d_acc) / v_max
-
-
 def _rot(u: np.ndarray, angle_rad: float) -> np.ndarray:
     c, s = math.cos(angle_rad), math.sin(angle_rad)
     return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
@@ -93,7 +86,7 @@ def _obstacle(rng: np.random.Generator, j: int, start: np.ndarray, goal: np.ndar
     for _ in range(TRIES):
         s = rng.uniform(*CROSS_AT)
         cross = start + s * d * u
-        t_meet = max(2.0, _time_to(s * d, v_max) + rng.normal(0.0, MEET_JITTER_S))
+        t_meet = max(2.0, time_from_rest_s(s * d, v_max, ACCEL_MPS2) + rng.normal(0.0, MEET_JITTER_S))
         if rng.random() < HEAD_ON_P:
             w = _rot(u, math.pi + math.radians(rng.uniform(-10, 10)))
         else:
