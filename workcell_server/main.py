@@ -62,11 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def build_routes(args: argparse.Namespace, cell: Scenario | None) -> RouteManager | None:
-    """The route guard when the workcell knows the layout; every robot of the cell file must have
-    a route to its goal (NoRouteError names the robot and the goal).
+    """The route guard when the workcell knows the layout (None with ``tracks`` or no cell);
+    every robot of the cell file must have a route to its goal.
 
     Raises:
-        ValueError: The layout is wanted but no cell file is given, or a robot has no route.
+        NoRouteError: A robot has no route (the message names the robot and the goal).
     """
     if args.workcell_knows == "tracks" or cell is None:
         return None

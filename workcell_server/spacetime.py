@@ -109,6 +109,7 @@ class SpacetimePlanner:
         self.known = known_routes or {}
         self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
+        self._nominal = self._nominal_of(self.st)
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
         """One planning round; one Decision per robot, in input order."""
@@ -145,13 +146,12 @@ class SpacetimePlanner:
         path = self._route(robot, x, y)
         px, py, s_end = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
         contact, depth, who = self._contacts(px, py, pred, me, others, fut_x, fut_y, robot.radius_m)
-        cost = self._cost(path, robot, s_end, depth, v, self._side.get(robot.id, 0.0))
-        nominal = self._nominal_index()
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
-        if contact[nominal] == NEVER_S:
+        if contact[self._nominal] == NEVER_S:
             self._side.pop(robot.id, None)
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
                             subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)
+        cost = self._cost(path, robot, s_end, depth, v, self._side.get(robot.id, 0.0))  # only when advising
         best = int(np.argmin(cost))
         frac = self.st.speed_fracs[best % len(self.st.speed_fracs)]
         offset = self.st.offsets_m[best // len(self.st.speed_fracs)]
@@ -162,10 +162,12 @@ class SpacetimePlanner:
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=frac * robot.max_speed_mps,
                         valid_until_s=t_eff + self.st.valid_s, fallback=bool(contact[best] < NEVER_S), **base)
 
-    def _nominal_index(self) -> int:
-        o = self.st.offsets_m.index(0.0) if 0.0 in self.st.offsets_m else 0
-        f = self.st.speed_fracs.index(max(self.st.speed_fracs))
-        return o * len(self.st.speed_fracs) + f
+    @staticmethod
+    def _nominal_of(st: SpacetimeConfig) -> int:
+        """Candidate row of the nominal plan: on the route (offset 0) at the top speed fraction."""
+        o = st.offsets_m.index(0.0) if 0.0 in st.offsets_m else 0
+        f = st.speed_fracs.index(max(st.speed_fracs))
+        return o * len(st.speed_fracs) + f
 
     def _rollout(self, path: _Path, robot: RobotView, x: float, y: float, v: float
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -212,7 +214,7 @@ class SpacetimePlanner:
             margin = st.margin_m + np.minimum(spread[None, None, :] * t[None, :, None], st.spread_max_m)
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
-            nom = gap[self._nominal_index()] < 0.0
+            nom = gap[self._nominal] < 0.0
             if nom.any():
                 n_first = int(np.argmax(nom.any(axis=1)))
                 who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
@@ -221,7 +223,7 @@ class SpacetimePlanner:
             clear = shapely.distance(self.routes.layout.obstacles, pts).reshape(px.shape)
             wall_pen = np.maximum(radius_m + st.wall_margin_m - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
-            if who is None and (wall_pen[self._nominal_index()] > 0.0).any():
+            if who is None and (wall_pen[self._nominal] > 0.0).any():
                 who = "wall"
         hit = pen > 0.0
         first = np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
@@ -248,12 +250,11 @@ class SpacetimePlanner:
         st = self.st
         n_f = len(st.speed_fracs)
         lost = path.cum[-1] - s_end  # [m] route left at the horizon
-        off = np.abs(np.repeat(np.array(st.offsets_m), n_f))
+        offsets = np.repeat(np.array(st.offsets_m), n_f)
         frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
-        offsets = np.repeat(np.array(st.offsets_m), n_f)
         switch = (side != 0.0) & (offsets * side < 0.0)
-        return lost + st.w_offset * off + st.w_speed * change + st.w_contact * depth + st.w_switch * switch
+        return lost + st.w_offset * np.abs(offsets) + st.w_speed * change + st.w_contact * depth + st.w_switch * switch
 
     def _subgoal(self, cx: np.ndarray, cy: np.ndarray, path: _Path, x: float, y: float) -> tuple[float, float]:
         """A point on the candidate ``lookahead_m`` away (the route ahead when it stands still)."""
