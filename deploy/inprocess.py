@@ -90,7 +90,7 @@ def run_spec(spec: RunSpec, scenario: Scenario, out: Path | None = None) -> Inpr
         workcell=None if workcell is None else _as_json(
             workcell_main.report(workcell.node, workcell.counters(), spec.workcell_strategy)))
     pid = os.getpid()
-    world_exit = world_main.OUTCOME_EXIT[world.node.world.summary()["outcome"]]
+    world_exit = world_main.OUTCOME_EXIT[reports.world["world"]["outcome"]]  # the world's own report
     processes = [{"name": c.name, "pid": pid, "exit_code": world_exit if h is world else 0} for c, h in joined]
     options = spec.options(scenario)
     summary = build_summary(options, scenario, reports, processes, time.monotonic() - t0, None,
