@@ -22,6 +22,7 @@ from cell.scenario import ScenarioError, list_scenarios, load_scenario
 from deploy.certs import add_certs_parser, cmd_certs
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
+from deploy.oracle import add_oracle_parser, cmd_oracle
 from deploy.plot import draw_map
 from deploy.replay import replay
 from deploy.report import add_report_parser, cmd_report
@@ -45,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_parser(sub)
     add_certs_parser(sub)
     add_report_parser(sub)
+    add_oracle_parser(sub)
     return p
 
 
@@ -108,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_certs(args)
     if args.command == "report":
         return cmd_report(args)
+    if args.command == "oracle":
+        return cmd_oracle(args)
     return EXIT_USAGE
 
 

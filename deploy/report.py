@@ -1,7 +1,9 @@
 """The Markdown report of a sweep, from its results.csv: success, collisions, time ratio and
 clearance per planner x latency x loss, the plots embedded (drawn again by deploy.sweep_plots), and the
 variants compared pairwise on the same scenarios and seeds (exact McNemar test on the runs where
-exactly one of the two collided, deploy.stats), saying plainly where one does better or worse.
+exactly one of the two collided, deploy.stats), saying plainly where one does better or worse; with
+the folder's oracle.csv (``python -m deploy oracle DIR``), collisions split into avoidable and
+unavoidable and time ratios next to the oracle's.
 
     python -m deploy report runs/sweep            # -> runs/sweep/report.md (+ the plots)
     write_report("runs/sweep", title="Table I")    # the same from Python
@@ -15,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from deploy.oracle import OracleRow, read_oracle
 from deploy.results import Run, read_results
 from deploy.stats import (
     NO_LINK,
@@ -121,17 +124,53 @@ def _differences(p: Paired) -> list[str]:
     return extra
 
 
-def render_report(runs: Sequence[Run], title: str, plots: Sequence[str]) -> str:
+def oracle_table(runs: Sequence[Run], oracle: dict[str, OracleRow]) -> list[str]:
+    """The section against the oracle: collisions split into avoidable (the oracle found a
+    collision-free way in that scenario) and unavoidable, and time ratios next to the oracle's on
+    the same scenarios."""
+    if not oracle:
+        return []
+    missing = sorted({r.scenario for r in runs} - set(oracle))
+    no_way = sorted(name for name in {r.scenario for r in runs} if name in oracle and not oracle[name].way)
+    lines = ["", "## Against the oracle", "",
+             "The oracle (`python -m deploy oracle`) knows every vehicle's future and lets the robot move at up to "
+             "its top speed in any direction or wait; where it finds a collision-free way, a collision was "
+             f"**avoidable**. {len(oracle) - sum(not o.way for o in oracle.values())} of {len(oracle)} scenario(s) "
+             "have a way" + (f"; none in {', '.join(no_way[:8])}{' ...' if len(no_way) > 8 else ''}" if no_way else "")
+             + "." + (f" Not in oracle.csv (left out below): {len(missing)} scenario(s)." if missing else ""), "",
+             "| planner | latency [ms] | loss | runs | collisions | avoidable | unavoidable | time ratio mean | "
+             "oracle's, same scenarios |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    groups = group([r for r in runs if r.scenario in oracle])
+    for v in variant_order(runs):
+        for link in sorted((k[1] for k in groups if k[0] == v), key=link_key):
+            rs = groups[(v, link)]
+            hit = [r for r in rs if r.outcome == "collision"]
+            avoidable = sum(oracle[r.scenario].way for r in hit)
+            both = [(r.time_ratio, oracle[r.scenario].oracle_time_ratio) for r in rs
+                    if r.outcome == "reached" and r.time_ratio is not None
+                    and oracle[r.scenario].oracle_time_ratio is not None]
+            mine = mean_or_none([a for a, _ in both])
+            best = mean_or_none([b for _, b in both if b is not None])
+            lat, loss = (NO_LINK, "-") if link is None else (f"{link[0]:g}", f"{link[1]:g}")
+            lines.append(f"| {v} | {lat} | {loss} | {len(rs)} | {len(hit)} | {avoidable} | {len(hit) - avoidable} | "
+                         f"{_f(mine, '.3f')} | {_f(best, '.3f')} |")
+    return lines
+
+
+def render_report(runs: Sequence[Run], title: str, plots: Sequence[str],
+                  oracle: dict[str, OracleRow] | None = None) -> str:
     """The Markdown text of the report.
 
     Args:
         runs: the sweep's runs.
         title: the report's heading.
         plots: file names of the plots to embed (relative to the report).
+        oracle: the oracle's verdict per scenario (a sweep folder's oracle.csv), if there is one.
     """
     if not runs:
         return "\n".join([f"# {title}", "", "No runs.", ""]) + "\n"
-    lines = _intro(runs, title) + results_table(runs) + _comparisons(runs) + _plot_section(plots)
+    lines = (_intro(runs, title) + results_table(runs) + oracle_table(runs, oracle or {}) + _comparisons(runs)
+             + _plot_section(plots))
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -186,8 +225,9 @@ def write_report(sweep_dir: str | Path, title: str | None = None) -> Path:
         raise FileNotFoundError(f"{csv_path}: no results.csv (run `python -m deploy sweep ... --out {d}` first)")
     runs = read_results(csv_path)
     plots = [p.name for p in write_plots(runs, d)]
+    oracle = read_oracle(d / "oracle.csv") if (d / "oracle.csv").is_file() else None
     path = d / "report.md"
-    path.write_text(render_report(runs, title or f"Sweep report: {d.name}", plots))
+    path.write_text(render_report(runs, title or f"Sweep report: {d.name}", plots, oracle))
     return path
 
 
