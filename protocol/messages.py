@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 SCHEMA_VERSION = 1  # bump when a field changes meaning; decoders refuse newer versions
 
@@ -128,8 +128,18 @@ class ObstacleTrack(Header):
     radius: NonNegFinite  # [m]
 
 
+MAX_PLAN_POINTS = 64
+
+
 class Subgoal(Header):
-    """Workcell -> agent over the wireless link: steer for this virtual subgoal until valid_until."""
+    """Workcell -> agent over the wireless link: steer for this virtual subgoal until valid_until.
+
+    With a plan (``plan_xy`` non-empty), the advice is a short time-stamped path with a speed
+    profile: point k is where the robot should be at sim time ``plan_t0 + k * plan_dt``, at speed
+    ``plan_v[k]``. The agent follows it by its own clock, so a late or lost packet leaves it with
+    a plan that still says where to be when; ``x``, ``y`` and ``advised_speed`` are the plan's
+    point and speed one look-ahead on, for a reader that ignores plans.
+    """
 
     type: Literal["subgoal"] = "subgoal"
     robot_id: Ident
@@ -141,6 +151,23 @@ class Subgoal(Header):
     target_id: Ident | None = None  # obstacle with the smallest collision index
     c_min: CollisionIndex = math.inf  # [s]
     indices: dict[Ident, CollisionIndex] = Field(default_factory=dict)  # C_j(t) [s] per obstacle
+    plan_t0: NonNegFinite | None = None  # [s] sim time of the plan's first point
+    plan_dt: Annotated[float, Field(gt=0.0, le=10.0, allow_inf_nan=False)] | None = None  # [s] between points
+    plan_xy: Annotated[tuple[Point, ...], Field(max_length=MAX_PLAN_POINTS)] = ()  # [m]
+    plan_v: Annotated[tuple[NonNegFinite, ...], Field(max_length=MAX_PLAN_POINTS)] = ()  # [m/s]
+
+    @model_validator(mode="after")
+    def _plan_complete(self) -> Subgoal:
+        if self.plan_xy or self.plan_v or self.plan_t0 is not None or self.plan_dt is not None:
+            if len(self.plan_xy) < 2 or len(self.plan_v) != len(self.plan_xy):
+                raise ValueError("a plan needs plan_xy of at least 2 points and one plan_v per point")
+            if self.plan_t0 is None or self.plan_dt is None:
+                raise ValueError("a plan needs plan_t0 and plan_dt")
+        return self
+
+    @property
+    def has_plan(self) -> bool:
+        return bool(self.plan_xy)
 
 
 class Route(Header):

@@ -36,6 +36,7 @@ from protocol.messages import (
     TickDone,
     VelocityCommand,
 )
+from robot_agent.plan_follow import follow_plan
 from robot_agent.route_follow import RouteFollower
 
 log = logging.getLogger(__name__)
@@ -142,6 +143,7 @@ class AgentNode:
         self._expected_subgoals: dict[int, int] = {}  # tick -> subgoals the workcell sent us then
         self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
+        self._steered_at: tuple[float, float] | None = None  # the point a held plan steered at this tick
         self._route: RouteFollower | None = None
         self._held_counted = False
         self._last_state_wall = 0.0  # [s] clock time of the last state (set by start)
@@ -252,13 +254,22 @@ class AgentNode:
         self.downlink.offer(msg, t_sent)
 
     def _valid_subgoal(self, sg: Subgoal) -> bool:
+        """Inside the scenario (with a margin), and a plan that starts near the advice's own time."""
         xmin, ymin, xmax, ymax = self.config.bounds
-        inside = (xmin - BOUNDS_MARGIN_M <= sg.x <= xmax + BOUNDS_MARGIN_M
-                  and ymin - BOUNDS_MARGIN_M <= sg.y <= ymax + BOUNDS_MARGIN_M)
-        if not inside:
+
+        def inside(x: float, y: float) -> bool:
+            return (xmin - BOUNDS_MARGIN_M <= x <= xmax + BOUNDS_MARGIN_M
+                    and ymin - BOUNDS_MARGIN_M <= y <= ymax + BOUNDS_MARGIN_M)
+
+        if not inside(sg.x, sg.y) or not all(inside(px, py) for px, py in sg.plan_xy):
             self.counters.subgoals_invalid += 1
-            log.warning("subgoal (%.2f, %.2f) far outside the scenario dropped", sg.x, sg.y)
-        return inside
+            log.warning("subgoal (%.2f, %.2f) or its plan far outside the scenario dropped", sg.x, sg.y)
+            return False
+        if sg.has_plan and sg.plan_t0 is not None and abs(sg.plan_t0 - sg.t_sim) > FUTURE_SLACK_S:
+            self.counters.subgoals_invalid += 1
+            log.warning("plan starting at t=%.1f s for advice of t=%.1f s dropped", sg.plan_t0, sg.t_sim)
+            return False
+        return True
 
     def _ready(self) -> bool:
         tick, state, scan = self._tick, self._state, self._scan
@@ -299,7 +310,9 @@ class AgentNode:
             if not self._held_counted:
                 self.counters.subgoals_applied += 1
                 self._held_counted = True
-        sg_point = (subgoal.x, subgoal.y) if subgoal is not None else None
+        sg_point = None
+        if subgoal is not None:
+            sg_point = self._steered_at if subgoal.has_plan and self._steered_at is not None else (subgoal.x, subgoal.y)
         mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
         report = RobotReport(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
@@ -332,7 +345,12 @@ class AgentNode:
         robot = self.config.robot
         goal_distance = math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y)
         cap = None
-        if subgoal is not None:
+        if subgoal is not None and subgoal.has_plan:
+            assert subgoal.plan_t0 is not None and subgoal.plan_dt is not None
+            target, cap = follow_plan(subgoal.plan_t0, subgoal.plan_dt, subgoal.plan_xy, subgoal.plan_v, t,
+                                      state.x, state.y, robot.max_speed_mps)
+            self._steered_at = target
+        elif subgoal is not None:
             target, cap = (subgoal.x, subgoal.y), subgoal.advised_speed
         elif self._route is not None and t >= self._route.valid_from_s:
             # the route is advice like a subgoal: tracked crisply at top speed, the sonar avoidance

@@ -26,11 +26,20 @@ from cell.routing import free_reach
 from cell.scenario import ObstacleSpec
 from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
-from protocol.messages import Message, ObstacleTrack, RobotReport, Route, Subgoal, Tick, TickDone
+from protocol.messages import (
+    MAX_PLAN_POINTS,
+    Message,
+    ObstacleTrack,
+    RobotReport,
+    Route,
+    Subgoal,
+    Tick,
+    TickDone,
+)
 from workcell_server.collision_index import collision_index
 from workcell_server.episodes import EpisodeGrouper
 from workcell_server.routes import RobotSituation, RouteManager
-from workcell_server.views import MoverView, RobotView
+from workcell_server.views import Decision, MoverView, RobotView
 
 log = logging.getLogger(__name__)
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
@@ -248,6 +257,7 @@ class WorkcellNode:
                 valid_until=d.valid_until_s, target_id=d.target_id,
                 c_min=d.c_now.get(d.target_id, math.inf) if d.target_id else math.inf,
                 indices={k: (v if not math.isnan(v) else math.inf) for k, v in d.c_now.items()},
+                **_plan_fields(d),
             )
             out.append((keys.robot_key(self.config.cell, d.robot_id, "subgoal"), sg))
         return out
@@ -318,3 +328,12 @@ def _finite(value: float | None) -> float | None:
 
 def link_seed(seed: int) -> int:
     return derive_seed(seed, "link")
+
+
+def _plan_fields(d: Decision) -> dict:
+    """The Subgoal fields of a decision's plan (none without one), at most MAX_PLAN_POINTS points."""
+    if d.plan is None:
+        return {}
+    n = min(len(d.plan.xy), MAX_PLAN_POINTS)
+    return {"plan_t0": max(0.0, d.plan.t0_s), "plan_dt": d.plan.dt_s, "plan_xy": d.plan.xy[:n],
+            "plan_v": tuple(max(0.0, v) for v in d.plan.v[:n])}

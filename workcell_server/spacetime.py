@@ -39,7 +39,7 @@ from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
 from workcell_server.predict import Prediction, predict_agents
 from workcell_server.routes import RouteManager
-from workcell_server.views import Decision, MoverView, RobotView
+from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
 from workcell_server.vo import time_to_contact
 
 NEVER_S = math.inf
@@ -52,22 +52,24 @@ class SpacetimeConfig(BaseModel):
 
     horizon_s: float = Field(6.0, gt=0.0)  # [s] roll-out length
     step_s: float = Field(0.2, gt=0.0)  # [s] roll-out step
-    offsets_m: tuple[float, ...] = (-0.8, -0.5, -0.25, 0.0, 0.25, 0.5, 0.8)  # [m] lateral, + = left
+    offsets_m: tuple[float, ...] = (-1.2, -0.8, -0.5, -0.25, 0.0, 0.25, 0.5, 0.8, 1.2)  # [m] lateral, + = left
     speed_fracs: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the top speed
     margin_m: float = Field(0.25, ge=0.0)  # [m] kept between boundaries, robot and vehicle
     wall_margin_m: float = Field(0.05, ge=0.0)  # [m] kept from walls and machines
-    lateral_slope: float = Field(0.8, gt=0.0)  # lateral offset change per metre of progress (about 40 deg)
+    lateral_slope: float = Field(1.2, gt=0.0)  # lateral offset change per metre of progress (about 50 deg)
     lookahead_m: float = Field(1.0, gt=0.0)  # [m] the subgoal is this far along the candidate
     valid_s: float = Field(1.0, gt=0.0)  # [s] validity of a subgoal (re-sent while needed)
     w_offset: float = Field(0.3, ge=0.0)  # cost per metre of offset
     w_speed: float = Field(0.2, ge=0.0)  # cost per unit of speed-fraction change
-    w_contact: float = Field(100.0, ge=0.0)  # cost per metre-second of penetration, weighted to the sooner
+    w_contact: float = Field(100.0, ge=0.0)  # cost of a contact at once (less the later it comes)
+    w_depth: float = Field(20.0, ge=0.0)  # cost per metre-second of penetration, weighted to the sooner
     w_switch: float = Field(1.0, ge=0.0)  # cost of passing on the other side than last chosen
     spread_mps: float = Field(0.1, ge=0.0)  # [m/s] growth of the margin of a vehicle without a known route
     spread_of_speed: float = Field(0.5, ge=0.0)  # ... plus this fraction of its speed per second
     spread_max_m: float = Field(0.4, ge=0.0)  # [m] ... up to this much
     terminal_s: float = Field(4.0, ge=0.0)  # [s] at the horizon, a contact sooner than this at constant
-    w_terminal: float = Field(50.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
+    w_terminal: float = Field(10.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
+    send_plan: bool = True  # send the chosen candidate as a time-stamped plan with the subgoal
 
 
 @dataclass(frozen=True)
@@ -128,7 +130,25 @@ class SpacetimePlanner:
             if spec is not None:
                 x, y, _, _ = predict_along_route(spec, (pred.x[j], pred.y[j]), (pred.vx[j], pred.vy[j]), self._t)
                 fx[j], fy[j] = x, y
+            elif self.routes is not None:
+                self._stop_at_walls(fx[j], fy[j], float(pred.x[j]), float(pred.y[j]), float(pred.radius_m[j]))
         return fx, fy
+
+    def _stop_at_walls(self, fx: np.ndarray, fy: np.ndarray, x: float, y: float, radius_m: float) -> None:
+        """A mover without a known route goes straight on, but not through a wall or a machine:
+        its predicted positions (N,) are cut, in place, where it would touch the first one."""
+        assert self.routes is not None
+        ray = shapely.LineString([(x, y), (float(fx[-1]), float(fy[-1]))])
+        if ray.length <= 0.0:
+            return
+        hit = self.routes.layout.obstacles.intersection(ray)
+        if hit.is_empty:
+            return
+        reach = max(shapely.Point(x, y).distance(hit) - radius_m, 0.0)
+        travel = np.hypot(fx - x, fy - y)
+        scale = np.minimum(1.0, reach / np.maximum(travel, 1e-12))
+        fx[:] = x + (fx - x) * scale
+        fy[:] = y + (fy - y) * scale
 
     def _route(self, robot: RobotView, x: float, y: float) -> _Path:
         pts = self.routes.route_points(robot.id) if self.routes is not None else None
@@ -145,22 +165,33 @@ class SpacetimePlanner:
         mover_age = {pred.ids[j]: float(pred.age_s[j]) for j in others}
         path = self._route(robot, x, y)
         px, py, s_end = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
-        contact, depth, who = self._contacts(px, py, pred, me, others, fut_x, fut_y, robot.radius_m)
+        contact, depth, risk, who = self._contacts(px, py, pred, me, others, fut_x, fut_y, robot.radius_m)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         if contact[self._nominal] == NEVER_S:
             self._side.pop(robot.id, None)
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
                             subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)
-        cost = self._cost(path, robot, s_end, depth, v, self._side.get(robot.id, 0.0))  # only when advising
+        cost = self._cost(path, robot, s_end, contact, depth, risk, v, self._side.get(robot.id, 0.0))  # when advising
         best = int(np.argmin(cost))
         frac = self.st.speed_fracs[best % len(self.st.speed_fracs)]
         offset = self.st.offsets_m[best // len(self.st.speed_fracs)]
         if offset != 0.0:
             self._side[robot.id] = math.copysign(1.0, offset)
         sub = self._subgoal(px[best], py[best], path, x, y)
+        plan = self._plan(px[best], py[best], x, y, t_eff) if self.st.send_plan else None
         return Decision(triggered=True, target_id=who, v_mps=frac * robot.max_speed_mps, omega_radps=0.0,
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=frac * robot.max_speed_mps,
-                        valid_until_s=t_eff + self.st.valid_s, fallback=bool(contact[best] < NEVER_S), **base)
+                        valid_until_s=t_eff + self.st.valid_s, fallback=bool(contact[best] < NEVER_S), plan=plan,
+                        **base)
+
+    def _plan(self, cx: np.ndarray, cy: np.ndarray, x: float, y: float, t_eff: float) -> PlanAdvice:
+        """The candidate as a plan from the robot's predicted position at ``t_eff``."""
+        xs, ys = np.concatenate(([x], cx)), np.concatenate(([y], cy))
+        v = np.hypot(np.diff(xs), np.diff(ys)) / self.st.step_s
+        v = np.concatenate((v, v[-1:]))
+        return PlanAdvice(t0_s=t_eff, dt_s=self.st.step_s,
+                          xy=tuple((float(a), float(b)) for a, b in zip(xs, ys, strict=True)),
+                          v=tuple(float(s) for s in v))
 
     @staticmethod
     def _nominal_of(st: SpacetimeConfig) -> int:
@@ -181,27 +212,33 @@ class SpacetimePlanner:
         a = robot.max_accel_mps2 or math.inf
         speeds = vt[:, None] + (v - vt[:, None]) * np.clip(1.0 - a * t[None, :] / np.maximum(
             np.abs(v - vt[:, None]), 1e-9), 0.0, 1.0)  # (F, N) accel-limited
-        ds = speeds * st.step_s  # (F, N) [m] forward progress per step
-        s = s0 + np.cumsum(ds, axis=1)  # (F, N)
-        # the lateral offset moves towards its target no faster than lateral_slope x forward
-        # progress: a unicycle cannot step sideways, so a waiting candidate stays where it is
+        ds = speeds * st.step_s  # (F, N) [m] distance driven per step
+        # the lateral offset moves towards its target at up to atan(lateral_slope) from the route
+        # and the rest of the step is forward progress, so no candidate outruns the robot; a
+        # unicycle cannot step sideways, so a waiting candidate stays where it is
+        sin_max = st.lateral_slope / math.hypot(1.0, st.lateral_slope)
         off = np.array(st.offsets_m)[:, None]  # (O, 1)
-        e = np.empty((len(st.offsets_m), len(st.speed_fracs), len(t)))
-        cur = np.full((len(st.offsets_m), len(st.speed_fracs)), e0)
+        shape = (len(st.offsets_m), len(st.speed_fracs))
+        e = np.empty((*shape, len(t)))
+        s = np.empty((*shape, len(t)))
+        cur, prog = np.full(shape, e0), np.full(shape, s0)
         for n in range(len(t)):
-            step = st.lateral_slope * ds[None, :, n]
-            cur = cur + np.clip(off - cur, -step, step)
-            e[:, :, n] = cur
-        pts, nrm = path.at(s)  # (F, N, 2)
-        pos = pts[None, :, :, :] + e[..., None] * nrm[None, :, :, :]  # (O, F, N, 2)
-        pos = pos.reshape(-1, len(t), 2)
-        s_end = np.tile(np.minimum(s[:, -1], path.cum[-1]), len(st.offsets_m))
+            step = sin_max * ds[None, :, n]
+            de = np.clip(off - cur, -step, step)
+            cur = cur + de
+            prog = prog + np.sqrt(np.maximum(ds[None, :, n] ** 2 - de * de, 0.0))
+            e[:, :, n], s[:, :, n] = cur, prog
+        pts, nrm = path.at(s)  # (O, F, N, 2)
+        pos = (pts + e[..., None] * nrm).reshape(-1, len(t), 2)
+        s_end = np.minimum(s[:, :, -1], path.cum[-1]).reshape(-1)
         return pos[..., 0], pos[..., 1], s_end
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, me: int, others: np.ndarray,
-                  fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> tuple[np.ndarray, np.ndarray, str | None]:
-        """Per candidate: the first contact time [s] (inf: none) and the time-weighted penetration
-        [m s] (how deep and how soon it would touch); and who the nominal candidate meets first."""
+                  fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+        """Per candidate: the first contact time [s] (inf: none), the time-weighted penetration
+        [m s] and the end-state risk in [0, 1] (see ``_terminal``); and who the nominal candidate
+        meets first."""
         st, t = self.st, self._t
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration at each step
         who: str | None = None
@@ -225,28 +262,34 @@ class SpacetimePlanner:
             pen = np.maximum(pen, wall_pen)
             if who is None and (wall_pen[self._nominal] > 0.0).any():
                 who = "wall"
+        # a contact is the end of the run: the candidate stays in it for the rest of the horizon
+        # (and a wall is a line, so a candidate through it must not look free beyond it)
+        pen = np.maximum.accumulate(pen, axis=1)
         hit = pen > 0.0
         first = np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
         weight = 1.0 - t / st.horizon_s + 0.05  # sooner counts more
         depth = (pen * weight[None, :]).sum(axis=1) * st.step_s
+        risk = np.zeros(px.shape[0])
         if others.size and st.terminal_s > 0.0:
-            depth = depth + self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
-        return first, depth, who
+            risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
+        return first, depth, risk, who
 
     def _terminal(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> np.ndarray:
-        """Cost of each candidate's end state: how soon it would touch someone if everyone held
-        their velocity from the horizon on (a candidate that waits in a vehicle's way pays here)."""
+        """Risk of each candidate's end state in [0, 1]: how soon it would touch someone if everyone
+        held their velocity from the horizon on (a candidate that waits in a vehicle's way pays here)."""
         st = self.st
         rv = np.stack([px[:, -1] - px[:, -2], py[:, -1] - py[:, -2]], -1) / st.step_s  # (K, 2)
         ov = np.stack([fut_x[others, -1] - fut_x[others, -2], fut_y[others, -1] - fut_y[others, -2]], -1) / st.step_s
         rel = np.stack([fut_x[others, -1], fut_y[others, -1]], -1)[None] - np.stack([px[:, -1], py[:, -1]], -1)[:, None]
         ttc = time_to_contact(rel, rv[:, None, :] - ov[None, :, :], radius_m + pred.radius_m[others] + st.margin_m)
-        soon = np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
-        return st.w_terminal * soon * st.step_s
+        return np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
-    def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, depth: np.ndarray,
-              v: float, side: float) -> np.ndarray:
+    def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, contact: np.ndarray, depth: np.ndarray,
+              risk: np.ndarray, v: float, side: float) -> np.ndarray:
+        """Route left at the horizon [m], offset, speed change and side switch, and the contact
+        terms: a contact costs ``w_contact`` the sooner it comes (whatever its depth: a touch is a
+        collision), plus its time-weighted depth and the end state's risk."""
         st = self.st
         n_f = len(st.speed_fracs)
         lost = path.cum[-1] - s_end  # [m] route left at the horizon
@@ -254,7 +297,9 @@ class SpacetimePlanner:
         frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
-        return lost + st.w_offset * np.abs(offsets) + st.w_speed * change + st.w_contact * depth + st.w_switch * switch
+        touch = np.where(np.isfinite(contact), 1.0 - np.minimum(contact, st.horizon_s) / st.horizon_s + 0.05, 0.0)
+        return (lost + st.w_offset * np.abs(offsets) + st.w_speed * change + st.w_switch * switch
+                + st.w_contact * touch + st.w_depth * depth + st.w_terminal * risk)
 
     def _subgoal(self, cx: np.ndarray, cy: np.ndarray, path: _Path, x: float, y: float) -> tuple[float, float]:
         """A point on the candidate ``lookahead_m`` away (the route ahead when it stands still)."""

@@ -45,6 +45,16 @@ class MoverView:
 
 
 @dataclass(frozen=True)
+class PlanAdvice:
+    """A short time-stamped plan: point k at sim time ``t0_s + k dt_s`` [m], speed there [m/s]."""
+
+    t0_s: float
+    dt_s: float
+    xy: tuple[tuple[float, float], ...]
+    v: tuple[float, ...]
+
+
+@dataclass(frozen=True)
 class Decision:
     """The workcell computer's advice for one robot at t_effect_s.
 
@@ -68,3 +78,4 @@ class Decision:
     fallback: bool = False
     data_age_s: float = 0.0  # [s]
     mover_age_s: dict[str, float] | None = None  # [s] per mover id (movers and other robots)
+    plan: PlanAdvice | None = None  # the plan behind the subgoal, when the strategy makes one

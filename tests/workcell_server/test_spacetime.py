@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from cell.routing import Layout
 from cell.scenario import ObstacleSpec
@@ -37,14 +38,20 @@ def test_a_clear_route_is_left_alone() -> None:
     assert not d.triggered and d.subgoal is None and "agv" in d.c_now
 
 
-def test_waits_for_a_forklift_crossing_on_a_known_route() -> None:
+def test_yields_to_a_forklift_crossing_on_a_known_route() -> None:
     # the forklift comes down x = 2 and crosses the robot's line at t ~ 4 s, when the robot would be there
     spec = ObstacleSpec(id="fork", radius_m=0.5, speed_mps=0.5, waypoints=((2.0, 2.0), (2.0, -8.0)), route_known=True)
     fork = MoverView(id="fork", t_s=0.0, x=2.0, y=2.0, vx=0.0, vy=-0.5, radius_m=0.5)
-    (d,) = planner({"fork": spec}).decide([robot(x=0.3)], [fork], 0.0)
-    assert d.triggered and d.target_id == "fork"
-    assert d.advised_speed_mps is not None and d.advised_speed_mps < 0.4  # slows down or waits
-    assert d.subgoal is not None and d.subgoal[0] > 0.3  # still facing along its route
+    p = planner({"fork": spec})
+    (d,) = p.decide([robot(x=0.3)], [fork], 0.0)
+    assert d.triggered and d.target_id == "fork" and not d.fallback and d.plan is not None
+    # the plan passes behind the forklift or waits for it: never within both radii + the margin
+    t = d.plan.t0_s + d.plan.dt_s * np.arange(len(d.plan.xy))
+    xy = np.array(d.plan.xy)
+    gap = np.hypot(xy[:, 0] - 2.0, xy[:, 1] - (2.0 - 0.5 * t)) - (0.25 + 0.5)
+    assert gap.min() >= p.st.margin_m - 1e-9
+    # ... and keeps moving towards the goal (+x) by the end of the plan
+    assert xy[-1, 0] > 0.3
 
 
 def test_keeps_to_one_side_for_a_head_on_vehicle_and_sticks_to_it() -> None:
@@ -88,7 +95,38 @@ def test_walls_count_as_contacts() -> None:
     assert d.triggered and d.subgoal is not None
     assert abs(d.subgoal[1]) <= 0.55 - 0.25  # no pulling aside into a wall of the narrow aisle
     px, py, _ = p._rollout(p._route(robot(), 0.0, 0.0), robot(), 0.0, 0.0, 0.4)
-    contact, _, _ = p._contacts(px, py, p_pred(p), 1, np.array([0]), *p_futures(p, cart), 0.25)  # rows: cart, robot
+    contact, _, _, _ = p._contacts(px, py, p_pred(p), 1, np.array([0]), *p_futures(p, cart), 0.25)  # rows: cart, robot
     n_f = len(p.st.speed_fracs)
     wide = [k for k in range(px.shape[0]) if abs(p.st.offsets_m[k // n_f]) >= 0.5 and p.st.speed_fracs[k % n_f] > 0]
     assert np.all(np.isfinite(contact[wide]))  # every wide swerve touches a wall
+
+
+def test_advice_carries_the_chosen_candidate_as_a_time_stamped_plan() -> None:
+    spec = ObstacleSpec(id="fork", radius_m=0.5, speed_mps=0.5, waypoints=((2.0, 2.0), (2.0, -8.0)), route_known=True)
+    fork = MoverView(id="fork", t_s=0.0, x=2.0, y=2.0, vx=0.0, vy=-0.5, radius_m=0.5)
+    p = planner({"fork": spec})
+    (d,) = p.decide([robot(x=0.3)], [fork], 1.5)
+    assert d.triggered and d.plan is not None
+    st = p.st
+    assert d.plan.t0_s == 1.5 and d.plan.dt_s == st.step_s
+    assert len(d.plan.xy) == len(d.plan.v) == round(st.horizon_s / st.step_s) + 1 >= 26  # 5 s and more
+    assert d.plan.xy[0] == pytest.approx((0.3 + 0.4 * 1.5, 0.0))  # from its position predicted to t = 1.5 s
+    steps = np.hypot(*np.diff(np.array(d.plan.xy), axis=0).T)
+    assert np.all(steps <= 0.4 * st.step_s + 1e-9)  # never faster than the top speed
+    assert min(d.plan.v) < 0.4  # it slows down or waits for the forklift somewhere in the plan
+    assert SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(send_plan=False), None,
+                            {"fork": spec}).decide([robot(x=0.3)], [fork], 1.5)[0].plan is None
+
+
+def test_a_person_walking_at_a_machine_is_predicted_to_stop_at_it() -> None:
+    block = Layout.from_geometry(machines=[[(3.0, -1.0), (5.0, -1.0), (5.0, -3.0), (3.0, -3.0)]])
+    p = planner(layout=block)
+    person = MoverView(id="op", t_s=0.0, x=4.0, y=1.0, vx=0.0, vy=-0.6, radius_m=0.3)  # walks down at the block
+    fx, fy = p._futures(p_pred_of(p, person), [person])
+    assert fy[0].min() == pytest.approx(-1.0 + 0.3)  # stops with its radius short of the face
+    assert np.allclose(fx[0], 4.0) and fy[0][0] == pytest.approx(1.0 - 0.6 * p.st.step_s)
+
+
+def p_pred_of(p: SpacetimePlanner, mover: MoverView):
+    from workcell_server.predict import predict_agents
+    return predict_agents([robot()], [mover], 0.0)

@@ -1,0 +1,56 @@
+"""Following a time-stamped plan from the workcell by the robot's own clock.
+
+A plan (``protocol.messages.Subgoal`` with ``plan_xy``) says where the robot should be at each
+sim time ``t0 + k dt`` and how fast it should go there. Every tick the agent looks up the plan at
+its own time ``t``: it steers at the plan's point ``lookahead_s`` later (at least
+``min_lookahead_m`` away, further along the plan), and its speed cap is the plan's speed at
+``t`` corrected by how far the robot is ahead of or behind the plan's point for ``t`` (a robot
+that is behind speeds up to catch up, one that is ahead slows down), never above the top speed.
+A packet that is late changes nothing: its plan is looked up at the robot's time, not at the
+time it arrived. Pure numpy, no bus.
+
+    target, cap = follow_plan(plan_t0, plan_dt, xy, v, t=12.3, x=3.0, y=1.0, max_speed_mps=0.5)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from cell.polyline import cumulative_length, point_at, project
+
+LOOKAHEAD_S = 0.8  # [s] the point steered at is this much later along the plan
+MIN_LOOKAHEAD_M = 0.4  # [m] ... and at least this far away along it
+CATCH_UP_PER_S = 0.8  # [1/s] speed correction per metre ahead of / behind the plan's point
+
+
+def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequence[float], t: float, x: float,
+                y: float, max_speed_mps: float, lookahead_s: float = LOOKAHEAD_S,
+                min_lookahead_m: float = MIN_LOOKAHEAD_M, catch_up_per_s: float = CATCH_UP_PER_S,
+                ) -> tuple[tuple[float, float], float]:
+    """The point to steer at [m] and the speed cap [m/s] at sim time ``t`` from position (x, y).
+
+    Args:
+        t0_s, dt_s: sim time of the plan's first point and the time between points [s].
+        xy: ``(N, 2)`` plan points [m]; ``v``: ``(N,)`` plan speeds [m/s].
+        t: the robot's sim time [s]; before ``t0_s`` the plan's start holds, after its end its end.
+        x, y: the robot's position [m].
+        max_speed_mps: the robot's top speed (the cap never exceeds it).
+    """
+    pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    speeds = np.asarray(v, dtype=np.float64)
+    cum = cumulative_length(pts)
+    times = t0_s + dt_s * np.arange(len(pts))
+    s_plan = float(np.interp(t, times, cum))  # [m] where the plan wants the robot now
+    s_ahead = float(np.interp(t + lookahead_s, times, cum))
+    s_me = project(pts, cum, (x, y))
+    total = float(cum[-1])
+    s_target = min(max(s_ahead, s_me + min_lookahead_m), total)
+    target = point_at(pts, cum, s_target) if total > 0.0 else (float(pts[-1, 0]), float(pts[-1, 1]))
+    v_plan = float(np.interp(t, times, speeds))
+    cap = v_plan + catch_up_per_s * (s_plan - s_me)
+    if s_plan >= total - 1e-9 and v_plan <= 1e-9:
+        cap = min(cap, catch_up_per_s * math.hypot(pts[-1, 0] - x, pts[-1, 1] - y))  # it ends waiting there
+    return (float(target[0]), float(target[1])), float(min(max(cap, 0.0), max_speed_mps))

@@ -1,0 +1,85 @@
+"""Time-stamped plans: looked up by the robot's clock, catching up and holding back, a late packet
+changes nothing, the plan outlives a lost link until it expires, bad plans are refused."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from pydantic import ValidationError
+
+from protocol import keys
+from protocol.messages import Subgoal, VelocityCommand
+from robot_agent.plan_follow import CATCH_UP_PER_S, follow_plan
+from tests.robot_agent.test_node import CELL, done, frame, node
+
+STRAIGHT = tuple((0.0, 0.2 * k) for k in range(11))  # 1 m/s along +y for 2 s, points 0.2 s apart
+SPEEDS = (1.0,) * 11
+
+
+def test_on_schedule_the_cap_is_the_plan_speed_and_the_target_is_a_lookahead_on() -> None:
+    (tx, ty), cap = follow_plan(10.0, 0.2, STRAIGHT, SPEEDS, t=10.5, x=0.0, y=0.5, max_speed_mps=2.0)
+    assert cap == pytest.approx(1.0)
+    assert (tx, ty) == pytest.approx((0.0, 1.3))  # 0.8 s later at 1 m/s
+
+
+def test_behind_catches_up_ahead_holds_back_never_above_top_speed() -> None:
+    _, behind = follow_plan(10.0, 0.2, STRAIGHT, SPEEDS, t=10.5, x=0.0, y=0.3, max_speed_mps=2.0)
+    _, ahead = follow_plan(10.0, 0.2, STRAIGHT, SPEEDS, t=10.5, x=0.0, y=0.7, max_speed_mps=2.0)
+    assert behind == pytest.approx(1.0 + CATCH_UP_PER_S * 0.2) and ahead == pytest.approx(1.0 - CATCH_UP_PER_S * 0.2)
+    _, capped = follow_plan(10.0, 0.2, STRAIGHT, SPEEDS, t=10.5, x=0.0, y=0.0, max_speed_mps=1.1)
+    assert capped == 1.1
+
+
+def test_a_plan_that_waits_stops_the_robot_where_it_says() -> None:
+    wait = ((1.0, 1.0),) * 6
+    (tx, ty), cap = follow_plan(0.0, 0.2, wait, (0.0,) * 6, t=0.4, x=1.0, y=1.0, max_speed_mps=0.5)
+    assert cap == 0.0 and (tx, ty) == (1.0, 1.0)
+
+
+def test_a_late_plan_is_read_at_the_robots_time_not_at_its_arrival() -> None:
+    # stamped 0.5 s ago: the robot where the plan wanted it 0.5 s in is on schedule
+    (_, ty), cap = follow_plan(10.0, 0.2, STRAIGHT, SPEEDS, t=10.5, x=0.0, y=0.5, max_speed_mps=2.0)
+    (_, ty0), _ = follow_plan(10.5, 0.2, STRAIGHT, SPEEDS, t=10.5, x=0.0, y=0.5, max_speed_mps=2.0)
+    assert ty == pytest.approx(1.3) and cap == pytest.approx(1.0)
+    assert ty0 == pytest.approx(0.9)  # had it been fresh the look-ahead would be 0.8 m from the plan's start
+
+
+def plan_subgoal(t: float, valid_until: float, **kw) -> Subgoal:
+    xy = tuple((3.0 + 0.1 * k, 0.1 + 0.1 * k) for k in range(31))  # up and to the right
+    return Subgoal(sender="workcell", t_sim=t, tick=round(t / 0.1), robot_id="amr1", x=3.8, y=0.9,
+                   advised_speed=0.3, valid_until=valid_until, plan_t0=t, plan_dt=0.2, plan_xy=xy,
+                   plan_v=(0.7,) * 31, **kw)
+
+
+def test_agent_follows_a_held_plan_through_a_lost_link_until_it_expires() -> None:
+    n = node()
+    n.on_message(keys.robot_key(CELL, "amr1", "subgoal"), plan_subgoal(0.0, valid_until=1.5), 0.0)
+    done(n, 0, {"amr1": 1})
+    for k in range(0, 20):  # the link goes silent after one plan
+        out = frame(n, k, x=3.0, y=0.1, theta=math.pi / 2)
+        cmd = next(m for _, m in out if isinstance(m, VelocityCommand))
+        if k * 0.1 <= 1.5:
+            assert cmd.subgoal is not None and cmd.subgoal[0] > 3.0  # steering along the plan, right of +y
+            assert cmd.omega < 0.0
+        else:
+            assert cmd.subgoal is None  # expired: back to its own target
+        done(n, k + 1)
+    assert n.counters.subgoals_received == 1 and n.counters.subgoals_stale == 1
+
+
+def test_incomplete_or_far_off_plans_are_refused() -> None:
+    with pytest.raises(ValidationError, match="plan_v per point"):
+        Subgoal(sender="workcell", robot_id="amr1", x=0, y=0, advised_speed=0, valid_until=1, plan_t0=0, plan_dt=0.2,
+                plan_xy=((0, 0), (1, 1)), plan_v=(1.0,))
+    with pytest.raises(ValidationError, match="plan_t0 and plan_dt"):
+        Subgoal(sender="workcell", robot_id="amr1", x=0, y=0, advised_speed=0, valid_until=1,
+                plan_xy=((0, 0), (1, 1)), plan_v=(1.0, 1.0))
+    n = node()
+    far = plan_subgoal(0.0, 1.0).model_copy(update={"plan_xy": ((3.0, 0.1), (300.0, 0.1))})
+    late_start = plan_subgoal(0.0, 1.0).model_copy(update={"plan_t0": 50.0})
+    for msg in (far, late_start):
+        n.on_message(keys.robot_key(CELL, "amr1", "subgoal"), msg, 0.0)
+    done(n, 0, {"amr1": 2})
+    frame(n, 0)
+    assert n.counters.subgoals_invalid == 2 and n.counters.subgoals_applied == 0
