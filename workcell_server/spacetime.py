@@ -64,6 +64,7 @@ class SpacetimeConfig(BaseModel):
     w_contact: float = Field(100.0, ge=0.0)  # cost of a contact at once (less the later it comes)
     w_depth: float = Field(20.0, ge=0.0)  # cost per metre-second of penetration, weighted to the sooner
     w_switch: float = Field(1.0, ge=0.0)  # cost of passing on the other side than last chosen
+    w_left: float = Field(0.3, ge=0.0)  # cost per metre of offset to the left: keep right, as traffic does
     spread_mps: float = Field(0.1, ge=0.0)  # [m/s] growth of the margin of a vehicle without a known route
     spread_of_speed: float = Field(0.5, ge=0.0)  # ... plus this fraction of its speed per second
     spread_max_m: float = Field(0.4, ge=0.0)  # [m] ... up to this much
@@ -119,7 +120,17 @@ class SpacetimePlanner:
             return []
         pred = predict_agents(robots, movers, t_effect_s)
         fut_x, fut_y = self._futures(pred, movers)
-        return [self._one(k, r, pred, fut_x, fut_y, t_effect_s) for k, r in enumerate(robots)]
+        # jointly, by priority (robot id order): each robot plans round the plans of the robots
+        # before it (their chosen candidates, or their routes at top speed when not advised) and
+        # the constant-velocity prediction of the robots after it
+        sure = np.array([pred.ids[j] in self.known for j in range(len(pred.ids))], dtype=bool)
+        out: dict[int, Decision] = {}
+        for k in sorted(range(len(robots)), key=lambda i: robots[i].id):
+            decision, cx, cy = self._one(k, robots[k], pred, fut_x, fut_y, sure, t_effect_s)
+            me = int(pred.robot_rows[k])
+            fut_x[me], fut_y[me], sure[me] = cx, cy, True
+            out[k] = decision
+        return [out[k] for k in range(len(robots))]
 
     def _futures(self, pred: Prediction, movers: Sequence[MoverView]) -> tuple[np.ndarray, np.ndarray]:
         """(A, N) predicted positions of every agent: known routes along them, the rest straight."""
@@ -157,7 +168,9 @@ class SpacetimePlanner:
         return _Path.of(pts)
 
     def _one(self, k: int, robot: RobotView, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
-             t_eff: float) -> Decision:
+             sure: np.ndarray, t_eff: float) -> tuple[Decision, np.ndarray, np.ndarray]:
+        """Robot ``k``'s decision and the positions (N,) it will follow: the chosen candidate's,
+        or the nominal one's when it is left to its route."""
         me = int(pred.robot_rows[k])
         x, y, v = float(pred.x[me]), float(pred.y[me]), float(pred.v[me])
         others = np.array([j for j in range(len(pred.ids)) if j != me], dtype=int)
@@ -165,12 +178,13 @@ class SpacetimePlanner:
         mover_age = {pred.ids[j]: float(pred.age_s[j]) for j in others}
         path = self._route(robot, x, y)
         px, py, s_end = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
-        contact, depth, risk, who = self._contacts(px, py, pred, me, others, fut_x, fut_y, robot.radius_m)
+        contact, depth, risk, who = self._contacts(px, py, pred, others, fut_x, fut_y, sure, robot.radius_m)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         if contact[self._nominal] == NEVER_S:
             self._side.pop(robot.id, None)
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
-                            subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)
+                            subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), \
+                px[self._nominal], py[self._nominal]
         cost = self._cost(path, robot, s_end, contact, depth, risk, v, self._side.get(robot.id, 0.0))  # when advising
         best = int(np.argmin(cost))
         frac = self.st.speed_fracs[best % len(self.st.speed_fracs)]
@@ -182,7 +196,7 @@ class SpacetimePlanner:
         return Decision(triggered=True, target_id=who, v_mps=frac * robot.max_speed_mps, omega_radps=0.0,
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=frac * robot.max_speed_mps,
                         valid_until_s=t_eff + self.st.valid_s, fallback=bool(contact[best] < NEVER_S), plan=plan,
-                        **base)
+                        **base), px[best], py[best]
 
     def _plan(self, cx: np.ndarray, cy: np.ndarray, x: float, y: float, t_eff: float) -> PlanAdvice:
         """The candidate as a plan from the robot's predicted position at ``t_eff``."""
@@ -233,12 +247,13 @@ class SpacetimePlanner:
         s_end = np.minimum(s[:, :, -1], path.cum[-1]).reshape(-1)
         return pos[..., 0], pos[..., 1], s_end
 
-    def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, me: int, others: np.ndarray,
-                  fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float
+    def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
+                  fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first contact time [s] (inf: none), the time-weighted penetration
         [m s] and the end-state risk in [0, 1] (see ``_terminal``); and who the nominal candidate
-        meets first."""
+        meets first. ``sure`` (A,): the agents whose futures are known (a route or a plan), the
+        others' margins grow with time."""
         st, t = self.st, self._t
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration at each step
         who: str | None = None
@@ -246,8 +261,7 @@ class SpacetimePlanner:
             dx = px[:, :, None] - fut_x[others].T[None, :, :]
             dy = py[:, :, None] - fut_y[others].T[None, :, :]
             speed = np.hypot(pred.vx[others], pred.vy[others])
-            spread = np.where([pred.ids[j] in self.known for j in others], 0.0,
-                              st.spread_mps + st.spread_of_speed * speed)  # it may turn or stop
+            spread = np.where(sure[others], 0.0, st.spread_mps + st.spread_of_speed * speed)  # it may turn or stop
             margin = st.margin_m + np.minimum(spread[None, None, :] * t[None, :, None], st.spread_max_m)
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
@@ -298,7 +312,8 @@ class SpacetimePlanner:
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
         touch = np.where(np.isfinite(contact), 1.0 - np.minimum(contact, st.horizon_s) / st.horizon_s + 0.05, 0.0)
-        return (lost + st.w_offset * np.abs(offsets) + st.w_speed * change + st.w_switch * switch
+        return (lost + st.w_offset * np.abs(offsets) + st.w_left * np.maximum(offsets, 0.0) + st.w_speed * change
+                + st.w_switch * switch
                 + st.w_contact * touch + st.w_depth * depth + st.w_terminal * risk)
 
     def _subgoal(self, cx: np.ndarray, cy: np.ndarray, path: _Path, x: float, y: float) -> tuple[float, float]:
