@@ -23,7 +23,7 @@ from protocol.cli import child_argv
 from robot_agent.planners import PLANNERS
 from workcell_server.strategy import DEFAULT_STRATEGY
 
-STRATEGY_OF = {"workcell": "paper", "vo": "vo"}  # variant suffix -> workcell --strategy
+STRATEGY_OF = {"workcell": "paper", "vo": "vo", "spacetime": "spacetime"}  # variant suffix -> workcell --strategy
 
 
 @dataclass(frozen=True)
@@ -41,10 +41,10 @@ class Variant:
 
 
 def parse_variant(name: str) -> Variant:
-    """``fuzzy``, ``direct``, ``<agent>+workcell`` (the paper) or ``<agent>+vo``."""
+    """``fuzzy``, ``direct``, ``<agent>+workcell`` (the paper), ``<agent>+vo`` or ``<agent>+spacetime``."""
     agent, _, suffix = name.partition("+")
     if agent not in PLANNERS or (suffix and suffix not in STRATEGY_OF):
-        raise ValueError(f"planner variant {name!r}: expected <{'|'.join(PLANNERS)}>[+workcell|+vo]")
+        raise ValueError(f"planner variant {name!r}: expected <{'|'.join(PLANNERS)}>[+workcell|+vo|+spacetime]")
     return Variant(name, agent, STRATEGY_OF.get(suffix))
 
 

@@ -37,6 +37,8 @@ from protocol.cli import EXIT_USAGE
 
 ALPHA = 0.05  # significance level of the paired comparisons
 COMPARISONS = (  # (a, b): "a vs b", reported when both are in the results
+    ("fuzzy+spacetime", "fuzzy+workcell"),
+    ("fuzzy+spacetime", "fuzzy+vo"),
     ("fuzzy+workcell", "fuzzy"),
     ("fuzzy+vo", "fuzzy+workcell"),
     ("fuzzy+vo", "fuzzy"),

@@ -18,7 +18,8 @@ from deploy.results import Run
 
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile
 NO_LINK = "no link"  # how the setting None (a variant that uses no link) is shown
-KNOWN_VARIANTS = ("direct", "fuzzy", "fuzzy+workcell", "fuzzy+vo", "direct+workcell", "direct+vo")
+KNOWN_VARIANTS = ("direct", "fuzzy", "fuzzy+workcell", "fuzzy+vo", "fuzzy+spacetime", "direct+workcell", "direct+vo",
+                  "direct+spacetime")
 
 Link = tuple[float, float] | None  # (latency [ms], loss) of a run; None: the variant uses no link
 

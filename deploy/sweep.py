@@ -6,7 +6,8 @@ Resumable: a run whose ``summary.json`` exists is skipped (an interrupted one is
 Planner variants (``--planners``): ``direct`` and ``fuzzy`` are the agent alone (no workcell, so
 the link carries nothing and they run once per scenario and seed, with empty latency/loss);
 ``fuzzy+workcell`` is the paper (the workcell's collision-index search); ``fuzzy+vo`` has the
-velocity-obstacle baseline in the workcell. ``direct+workcell`` and ``direct+vo`` work too.
+velocity-obstacle baseline in the workcell; ``fuzzy+spacetime`` the space-time planner
+(workcell_server.spacetime). ``direct+workcell``, ``direct+vo`` and ``direct+spacetime`` work too.
 At the end all runs in DIR go into ``DIR/results.csv`` (parameters and every summary.json field,
 flattened with dots; deploy.results) and the plots are drawn (deploy.sweep_plots). The plan is made
 by deploy.jobs and each run started and watched by deploy.runner.
@@ -107,7 +108,8 @@ def add_sweep_parser(sub: Any) -> None:
     s.add_argument("--loss", default="0", help="comma-separated loss probabilities (default 0)")
     s.add_argument("--seeds", type=int, default=1, help="seeds 0..N-1 per combination (default 1)")
     s.add_argument("--planners", "--planner", dest="planners", default="fuzzy+workcell",
-                   help="comma-separated variants: direct, fuzzy, fuzzy+workcell (the paper), fuzzy+vo")
+                   help="comma-separated variants: direct, fuzzy, fuzzy+workcell (the paper), fuzzy+vo, "
+                        "fuzzy+spacetime")
     s.add_argument("--jobs", type=int, default=1, help=f"runs in parallel (1..{MAX_JOBS}; each run is 3+ processes)")
     s.add_argument("--out", type=Path, required=True, help="sweep folder (runs/, results.csv, plots)")
     s.add_argument("--record", nargs="?", const="bus.mcap", default=None, metavar="NAME.mcap",

@@ -43,6 +43,7 @@ from workcell_server.views import Decision, MoverView, RobotView
 
 log = logging.getLogger(__name__)
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
+MAX_COMPENSATION_S = 0.5  # [s] the link delay advice is compensated for, at most
 SUBGOAL_CLEARANCE_M = 0.05  # [m] beyond the robot's radius: an avoidance subgoal never leads into a wall
 
 
@@ -213,8 +214,9 @@ class WorkcellNode:
         return out
 
     def effect_time(self, t: float, dt: float) -> float:
-        """When advice sent now takes effect: the next tick after the estimated link delay."""
-        delay = self._age_est_s or 0.0
+        """When advice sent now takes effect: the next tick after the estimated link delay, the
+        delay counted up to MAX_COMPENSATION_S (so no plan or validity is stretched by an outage)."""
+        delay = min(self._age_est_s or 0.0, MAX_COMPENSATION_S)
         return t + max(dt, math.ceil(delay / dt - 1e-9) * dt)
 
     def _plan(self, t: float, tick: Tick) -> list[tuple[str, Message]]:

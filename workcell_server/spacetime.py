@@ -34,6 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from cell.polyline import cumulative_length, project
 from cell.route_prediction import predict as predict_along_route
+from cell.routing import NoRouteError, plan_route
 from cell.scenario import ObstacleSpec
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
@@ -43,6 +44,7 @@ from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
 from workcell_server.vo import time_to_contact
 
 NEVER_S = math.inf
+WALL_SLACK_M = 0.01  # [m] a robot inside its wall margin may come this much closer still
 
 
 class SpacetimeConfig(BaseModel):
@@ -70,6 +72,7 @@ class SpacetimeConfig(BaseModel):
     spread_max_m: float = Field(0.4, ge=0.0)  # [m] ... up to this much
     terminal_s: float = Field(4.0, ge=0.0)  # [s] at the horizon, a contact sooner than this at constant
     w_terminal: float = Field(10.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
+    off_route_m: float = Field(0.6, gt=0.0)  # [m] farther off its route, a robot's candidates start a fresh one
     send_plan: bool = True  # send the chosen candidate as a time-stamped plan with the subgoal
 
 
@@ -162,10 +165,24 @@ class SpacetimePlanner:
         fy[:] = y + (fy - y) * scale
 
     def _route(self, robot: RobotView, x: float, y: float) -> _Path:
+        """The path the candidates follow: the robot's route, or, when its avoidance has taken it
+        more than ``off_route_m`` off it, a route planned afresh from where it is (so a robot
+        beside a machine is not held to a line it cannot get back to); the straight line to the
+        goal without a layout."""
         pts = self.routes.route_points(robot.id) if self.routes is not None else None
         if pts is None:
-            pts = np.array([[x, y], list(robot.goal)], dtype=np.float64)
-        return _Path.of(pts)
+            return _Path.of(np.array([[x, y], list(robot.goal)], dtype=np.float64))
+        path = _Path.of(pts)
+        s0 = project(path.pts, path.cum, (x, y))
+        near, _ = path.at(np.array(s0))
+        if math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
+            assert self.routes is not None
+            try:
+                return _Path.of(plan_route(self.routes.layout, (x, y), robot.goal, robot.radius_m,
+                                           self.routes.config.margin_m).waypoints)
+            except NoRouteError:
+                pass
+        return path
 
     def _one(self, k: int, robot: RobotView, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
              sure: np.ndarray, t_eff: float) -> tuple[Decision, np.ndarray, np.ndarray]:
@@ -178,7 +195,8 @@ class SpacetimePlanner:
         mover_age = {pred.ids[j]: float(pred.age_s[j]) for j in others}
         path = self._route(robot, x, y)
         px, py, s_end = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
-        contact, depth, risk, who = self._contacts(px, py, pred, others, fut_x, fut_y, sure, robot.radius_m)
+        near = self._within_reach(others, pred, fut_x, fut_y, x, y, robot)
+        contact, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         if contact[self._nominal] == NEVER_S:
             self._side.pop(robot.id, None)
@@ -207,6 +225,18 @@ class SpacetimePlanner:
                           xy=tuple((float(a), float(b)) for a, b in zip(xs, ys, strict=True)),
                           v=tuple(float(s) for s in v))
 
+    def _within_reach(self, others: np.ndarray, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
+                      x: float, y: float, robot: RobotView) -> np.ndarray:
+        """The agents of ``others`` that some candidate could touch: within the robot's reach
+        (top speed x time, both radii, the largest margin) at some step of the horizon."""
+        if not others.size:
+            return others
+        st = self.st
+        reach = (robot.max_speed_mps * self._t[None, :] + robot.radius_m + pred.radius_m[others][:, None]
+                 + st.margin_m + st.spread_max_m + st.step_s * robot.max_speed_mps)
+        close = np.hypot(fut_x[others] - x, fut_y[others] - y) <= reach
+        return others[close.any(axis=1)]
+
     @staticmethod
     def _nominal_of(st: SpacetimeConfig) -> int:
         """Candidate row of the nominal plan: on the route (offset 0) at the top speed fraction."""
@@ -230,26 +260,23 @@ class SpacetimePlanner:
         # the lateral offset moves towards its target at up to atan(lateral_slope) from the route
         # and the rest of the step is forward progress, so no candidate outruns the robot; a
         # unicycle cannot step sideways, so a waiting candidate stays where it is
-        sin_max = st.lateral_slope / math.hypot(1.0, st.lateral_slope)
-        off = np.array(st.offsets_m)[:, None]  # (O, 1)
-        shape = (len(st.offsets_m), len(st.speed_fracs))
-        e = np.empty((*shape, len(t)))
-        s = np.empty((*shape, len(t)))
-        cur, prog = np.full(shape, e0), np.full(shape, s0)
-        for n in range(len(t)):
-            step = sin_max * ds[None, :, n]
-            de = np.clip(off - cur, -step, step)
-            cur = cur + de
-            prog = prog + np.sqrt(np.maximum(ds[None, :, n] ** 2 - de * de, 0.0))
-            e[:, :, n], s[:, :, n] = cur, prog
+        # (closed form: the lateral distance covered after driving D is min(|offset - e0|, D sin),
+        # and the driving spent on it lost (1 - cos) / sin of forward progress per metre)
+        slope = st.lateral_slope
+        sin_max, cos_max = slope / math.hypot(1.0, slope), 1.0 / math.hypot(1.0, slope)
+        gap = np.array(st.offsets_m)[:, None, None] - e0  # (O, 1, 1) [m] lateral way to go
+        driven = np.cumsum(ds, axis=1)[None, :, :]  # (1, F, N) [m]
+        lateral = np.minimum(np.abs(gap), sin_max * driven)  # (O, F, N)
+        e = e0 + np.sign(gap) * lateral
+        s = s0 + driven - lateral * (1.0 - cos_max) / sin_max
         pts, nrm = path.at(s)  # (O, F, N, 2)
         pos = (pts + e[..., None] * nrm).reshape(-1, len(t), 2)
         s_end = np.minimum(s[:, :, -1], path.cum[-1]).reshape(-1)
         return pos[..., 0], pos[..., 1], s_end
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
-                  fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+                  fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
+                  x0: float, y0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first contact time [s] (inf: none), the time-weighted penetration
         [m s] and the end-state risk in [0, 1] (see ``_terminal``); and who the nominal candidate
         meets first. ``sure`` (A,): the agents whose futures are known (a route or a plan), the
@@ -272,7 +299,11 @@ class SpacetimePlanner:
         if self.routes is not None and (self.routes.layout.walls or self.routes.layout.machines):
             pts = shapely.points(px.ravel(), py.ravel())
             clear = shapely.distance(self.routes.layout.obstacles, pts).reshape(px.shape)
-            wall_pen = np.maximum(radius_m + st.wall_margin_m - clear, 0.0)
+            # the wall margin is kept where there is room for it; a robot already closer than that
+            # (pushed by its avoidance) only must not get closer still, or it could never move
+            here = float(shapely.distance(self.routes.layout.obstacles, shapely.Point(x0, y0)))
+            keep = max(min(radius_m + st.wall_margin_m, here - WALL_SLACK_M), radius_m)
+            wall_pen = np.maximum(keep - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
             if who is None and (wall_pen[self._nominal] > 0.0).any():
                 who = "wall"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from protocol import keys
 from protocol.link import LinkImpairment
 from protocol.messages import ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
@@ -83,6 +85,16 @@ def test_uplink_delay_ages_the_data_and_pushes_effect_time() -> None:
     assert stats["data_age_s"]["max"] >= 0.3 - 1e-9
     assert n.effect_time(1.0, 0.1) >= 1.3 - 1e-9
     assert stats["uplink"]["sent"] == 10 and stats["uplink"]["delivered"] <= 7
+
+
+def test_an_outage_never_stretches_the_effect_time_beyond_its_cap() -> None:
+    from workcell_server.node import MAX_COMPENSATION_S
+
+    n = make(planner=False, uplink=LinkImpairment(latency_ms=3000))
+    for k in range(60):
+        feed(n, k, robot_y=1.0 + 0.01 * k, obs_y=5.0)
+    assert n.stats()["data_age_s"]["max"] >= 3.0 - 1e-9
+    assert n.effect_time(6.0, 0.1) == pytest.approx(6.0 + MAX_COMPENSATION_S)
 
 
 def test_waits_for_every_track_of_the_tick_whatever_the_arrival_order() -> None:
