@@ -1,12 +1,13 @@
 """Last-resort collision monitor on the sonar ring, onboard and independent of the wireless link
 (after the "approach" and "stop" models of Nav2's Collision Monitor), pure numpy.
 
-Each reading short of max range is a point at ``radius + range`` along its beam axis (a reading at
-min range says only "this close or closer", so it is put on the rim), in the robot frame (x forward, y left; points are ``(N, 2)`` float64 rows [m]). Only points ahead count (bearing
+Each reading short of max range is a point at ``radius + range`` along its beam axis, in the robot
+frame (x forward, y left; points are ``(N, 2)`` float64 rows [m]). Only points ahead count (bearing
 within ``ahead_half_angle_rad`` of the heading; the robot never reverses, and braking cannot escape
 what comes from behind). For a command (v, omega) the robot's circle sweeps the arc of curvature
 omega / v, and :func:`contact_distances` gives, per point, the path length s [m] the centre travels
-before the rim first touches it (inf: the arc passes clear). A point whose range falls faster than
+before the rim first touches it (inf: the arc passes clear); a reading at min range says only "this
+near or nearer", so a swept one counts as touching (s = 0). A point whose range falls faster than
 the robot's own motion explains (:func:`closing_speeds`) is taken to come down the path at that
 closing speed u, so its time to contact is s / (v + u). Then
 
@@ -31,12 +32,11 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["CollisionMonitor", "MonitorConfig", "MonitorOutput", "closing_speeds", "contact_distances"]
+__all__ = ["CollisionMonitor", "MonitorConfig", "MonitorOutput", "Sensed", "closing_speeds", "contact_distances"]
 
-STRAIGHT_CURVATURE_PER_M = 1e-9  # [1/m] below this an arc is a straight line
+STRAIGHT_CURVATURE_PER_M = 1e-6  # [1/m] below this an arc is a straight line (1e-5 m off it after 5 m)
 MIN_SPEED_MPS = 1e-6  # [m/s] a command this slow does not translate: nothing to monitor
 BISECT_STEPS = 12  # speed resolution v / 4096
-_TINY_M = 1e-12  # [m] guards a division by a distance
 
 Action = Literal["none", "slow", "stop"]
 
@@ -51,10 +51,19 @@ class MonitorConfig(BaseModel):
     default_decel_mps2: Annotated[float, Field(gt=0.0)] = 0.5  # [m/s^2] when the robot's max_accel is unknown
     ahead_half_angle_rad: Annotated[float, Field(gt=0.0, le=math.pi)] = math.pi / 2  # [rad] beyond: behind
     max_range_tol_m: Annotated[float, Field(ge=0.0)] = 0.05  # [m] this close to max range = nothing sensed
-    min_range_tol_m: Annotated[float, Field(ge=0.0)] = 0.02  # [m] this close to min range = at the rim
+    min_range_tol_m: Annotated[float, Field(ge=0.0)] = 0.02  # [m] this close to min range = this near or nearer
     range_rate_baseline_s: Annotated[float, Field(gt=0.0)] = 0.3  # [s] range rate against the scan this old
     min_closing_speed_mps: Annotated[float, Field(ge=0.0)] = 0.15  # [m/s] below: sonar noise, not motion
     max_closing_speed_mps: Annotated[float, Field(gt=0.0)] = 1.5  # [m/s] above: the beam changed target
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """What the ring senses ahead of the robot, one row per reading short of max range."""
+
+    points_m: np.ndarray  # (N, 2) [m] robot frame, at radius + range along the beam axis
+    blind: np.ndarray  # (N,) bool: read at min range, so this near or nearer
+    closing_mps: np.ndarray  # (N,) [m/s] closing speed beyond the robot's own motion, >= 0
 
 
 @dataclass(frozen=True)
@@ -81,18 +90,22 @@ def contact_distances(points_m: np.ndarray, radius_m: float, curvature_per_m: fl
         passes clear of the point.
     """
     x, y = points_m[:, 0], points_m[:, 1]
-    r2 = radius_m * radius_m
     if abs(curvature_per_m) < STRAIGHT_CURVATURE_PER_M:
-        half_chord2 = r2 - y * y
+        half_chord2 = radius_m * radius_m - y * y
         s = x - np.sqrt(np.maximum(half_chord2, 0.0))
         return np.where((half_chord2 >= 0.0) & (x > 0.0), np.maximum(s, 0.0), np.inf)
     rho = 1.0 / curvature_per_m  # [m] signed: the turn centre is (0, rho)
     a = abs(rho)
     qx, qy = x, y - rho
     d = np.hypot(qx, qy)
-    reach = np.abs(d - a) <= radius_m  # the centre's circle comes within radius of the point
-    # angle (seen from the turn centre) between the centre and the point at first contact
-    half = np.arccos(np.clip((a * a + d * d - r2) / (2.0 * a * np.maximum(d, _TINY_M)), -1.0, 1.0))
+    off = d - a  # [m] radial offset of the point from the centre's circle
+    reach = np.abs(off) <= radius_m  # that circle comes within radius of the point
+    # angle (seen from the turn centre) between the robot's centre and the point at first contact,
+    # the angle opposite radius_m in the triangle (a, d, radius_m), by the half-angle formula
+    # (stable for nearly straight arcs, where the law of cosines cancels)
+    num = (radius_m - off) * (radius_m + off)
+    den = (a + d - radius_m) * (a + d + radius_m)
+    half = 2.0 * np.arctan2(np.sqrt(np.maximum(num, 0.0)), np.sqrt(np.maximum(den, 0.0)))
     sigma = 1.0 if curvature_per_m > 0.0 else -1.0  # CCW about the turn centre for a left turn
     start = -sigma * 0.5 * math.pi  # the origin's angle seen from the turn centre
     gap = np.mod(sigma * (np.arctan2(qy, qx) - start), 2.0 * math.pi)
@@ -154,28 +167,30 @@ class CollisionMonitor:
         bearing = np.abs(np.mod(angles + math.pi, 2.0 * math.pi) - math.pi)
         self._ahead = bearing <= cfg.ahead_half_angle_rad + 1e-9
 
-    def points(self, ranges_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Sensed points ahead ``(N, 2)`` [m] in the robot frame, and their sensor indices ``(N,)``."""
+    def sense(self, ranges_m: np.ndarray, prev_ranges_m: np.ndarray | None = None, dt_s: float | None = None,
+              own_speed_mps: float = 0.0) -> Sensed:
+        """The points ahead of a scan, with their range rates against ``prev_ranges_m`` (if given)."""
         r = np.asarray(ranges_m, dtype=np.float64)
         idx = np.flatnonzero(self._ahead & (r < self.max_range_m - self.cfg.max_range_tol_m))
-        gap = np.where(r[idx] <= self.min_range_m + self.cfg.min_range_tol_m, 0.0, r[idx])  # [m] rim to point
-        return (self.radius_m + gap[:, None]) * self._dirs[idx], idx
-
-    def closing(self, ranges_m: np.ndarray, prev_ranges_m: np.ndarray | None, dt_s: float | None,
-                own_speed_mps: float) -> np.ndarray:
-        """``(S,)`` closing speeds [m/s] (zeros without a previous scan)."""
-        r = np.asarray(ranges_m, dtype=np.float64)
         if prev_ranges_m is None or dt_s is None or dt_s <= 0.0:
-            return np.zeros_like(r)
-        return closing_speeds(r, np.asarray(prev_ranges_m, dtype=np.float64), dt_s, own_speed_mps,
-                              self._dirs[:, 0], self.max_range_m, self.cfg, self.min_range_m)
+            closing = np.zeros(idx.size)
+        else:
+            closing = closing_speeds(r, np.asarray(prev_ranges_m, dtype=np.float64), dt_s, own_speed_mps,
+                                     self._dirs[:, 0], self.max_range_m, self.cfg, self.min_range_m)[idx]
+        return Sensed(points_m=(self.radius_m + r[idx, None]) * self._dirs[idx],
+                      blind=r[idx] <= self.min_range_m + self.cfg.min_range_tol_m, closing_mps=closing)
 
-    def time_to_contact(self, pts: np.ndarray, closing_mps: np.ndarray, v_mps: float, omega_radps: float) -> float:
+    def contacts(self, sensed: Sensed, v_mps: float, omega_radps: float) -> np.ndarray:
+        """``(N,)`` path length [m] to contact with each point on the arc of (v > 0, omega); a point at
+        min range that the arc sweeps counts as touching (0)."""
+        s = contact_distances(sensed.points_m, self.radius_m, omega_radps / v_mps)
+        return np.where(sensed.blind & np.isfinite(s), 0.0, s)
+
+    def time_to_contact(self, sensed: Sensed, v_mps: float, omega_radps: float) -> float:
         """[s] until the first contact on the arc of (v, omega), points closing at their speeds."""
-        if v_mps < MIN_SPEED_MPS or pts.shape[0] == 0:
+        if v_mps < MIN_SPEED_MPS or sensed.points_m.shape[0] == 0:
             return math.inf
-        s = contact_distances(pts, self.radius_m, omega_radps / v_mps)
-        return float(np.min(s / (v_mps + closing_mps)))
+        return float(np.min(self.contacts(sensed, v_mps, omega_radps) / (v_mps + sensed.closing_mps)))
 
     def limit(self, ranges_m: np.ndarray, v_mps: float, omega_radps: float, speed_mps: float,
               prev_ranges_m: np.ndarray | None = None, dt_s: float | None = None,
@@ -194,35 +209,31 @@ class CollisionMonitor:
         v = float(v_mps)
         if v < MIN_SPEED_MPS:
             return MonitorOutput(v, omega_radps, "none", math.inf)
-        pts, idx = self.points(ranges_m)
-        own = speed_mps if own_speed_mps is None else own_speed_mps
-        u = self.closing(ranges_m, prev_ranges_m, dt_s, own)[idx]
-        ttc = self.time_to_contact(pts, u, v, omega_radps)
-        v_lim = v if ttc >= self.cfg.time_before_collision_s else self._approach_speed(pts, u, v, omega_radps)
-        if v_lim >= MIN_SPEED_MPS and self._within_braking(pts, u, v_lim, omega_radps, speed_mps):
+        sensed = self.sense(ranges_m, prev_ranges_m, dt_s, speed_mps if own_speed_mps is None else own_speed_mps)
+        ttc = self.time_to_contact(sensed, v, omega_radps)
+        v_lim = v if ttc >= self.cfg.time_before_collision_s else self._approach_speed(sensed, v, omega_radps)
+        if v_lim >= MIN_SPEED_MPS and self._within_braking(sensed, v_lim, omega_radps, speed_mps):
             v_lim = 0.0
         if v_lim < MIN_SPEED_MPS:
             return MonitorOutput(0.0, omega_radps, "stop", ttc)
         return MonitorOutput(v_lim, omega_radps, "none" if v_lim == v else "slow", ttc)
 
-    def _approach_speed(self, pts: np.ndarray, u: np.ndarray, v_mps: float, omega_radps: float) -> float:
+    def _approach_speed(self, sensed: Sensed, v_mps: float, omega_radps: float) -> float:
         """The largest v' in [0, v] (to v / 2^BISECT_STEPS) whose arc keeps contact far enough ahead."""
         lo, hi = 0.0, v_mps  # lo always meets it: a robot that does not translate touches nothing
         for _ in range(BISECT_STEPS):
             mid = 0.5 * (lo + hi)
-            if self.time_to_contact(pts, u, mid, omega_radps) >= self.cfg.time_before_collision_s:
+            if self.time_to_contact(sensed, mid, omega_radps) >= self.cfg.time_before_collision_s:
                 lo = mid
             else:
                 hi = mid
         return lo
 
-    def _within_braking(self, pts: np.ndarray, u: np.ndarray, v_mps: float, omega_radps: float,
-                        speed_mps: float) -> bool:
+    def _within_braking(self, sensed: Sensed, v_mps: float, omega_radps: float, speed_mps: float) -> bool:
         """Whether a point on the arc of (v, omega) is closer than the braking distance."""
-        if pts.shape[0] == 0:
+        if sensed.points_m.shape[0] == 0:
             return False
         vb = max(float(speed_mps), v_mps)
         a = self.decel_mps2
-        brake = vb * vb / (2.0 * a) + u * (vb / a) + self.cfg.stop_margin_m
-        s = contact_distances(pts, self.radius_m, omega_radps / v_mps)
-        return bool(np.any(s < brake))
+        brake = vb * vb / (2.0 * a) + sensed.closing_mps * (vb / a) + self.cfg.stop_margin_m
+        return bool(np.any(self.contacts(sensed, v_mps, omega_radps) < brake))

@@ -97,6 +97,13 @@ def test_a_reading_at_min_range_ahead_stops_even_a_creeping_robot() -> None:
     out = monitor().limit(scan(s0=MIN_RANGE_M + 0.01), 0.05, 0.0, speed_mps=0.05)
     assert (out.v_mps, out.action, out.time_to_contact_s) == (0.0, "stop", 0.0)
     assert monitor().limit(scan(s0=0.3), 0.05, 0.0, speed_mps=0.05).action == "none"
+    # beside the path it is off the swept band (sliding past a corner): driving on is allowed;
+    # turning into it only on an arc so tight that it passes clear
+    m, beside = monitor(), scan(s3=MIN_RANGE_M)
+    assert m.limit(beside, 0.3, 0.0, speed_mps=0.3).action == "none"
+    out = m.limit(beside, 0.3, 1.0, speed_mps=0.3)
+    assert out.action == "slow" and out.v_mps < 0.1
+    assert np.isinf(m.contacts(m.sense(beside), out.v_mps, 1.0)).all()
 
 
 def test_objects_behind_and_beside_are_left_alone() -> None:
@@ -143,9 +150,8 @@ def test_a_limited_command_keeps_contact_far_enough_or_stops(ranges, v, omega, s
     r = np.array(ranges)
     out = m.limit(r, v, omega, speed)
     assert 0.0 <= out.v_mps <= v and out.omega_radps == omega
-    pts, _ = m.points(r)
     if out.v_mps > 0.0:
-        assert m.time_to_contact(pts, np.zeros(len(pts)), out.v_mps, omega) >= T
+        assert m.time_to_contact(m.sense(r), out.v_mps, omega) >= T
 
 
 def test_closing_speeds_ignore_own_motion_noise_jumps_and_max_range() -> None:
