@@ -33,6 +33,7 @@ class RunSpec:
 
     scenario_arg: str  # what the children load: a shipped name or a path
     planner: str = DEFAULT_PLANNER  # the agents' planner
+    collision_monitor: bool = True  # the agents' onboard sonar collision monitor
     workcell: bool = True  # run the workcell computer
     workcell_strategy: str = DEFAULT_STRATEGY
     workcell_knows: str = workcell_main.DEFAULT_KNOWLEDGE  # tracks | layout | layout+routes
@@ -49,7 +50,7 @@ class RunSpec:
     def options(self, scenario: Scenario) -> dict[str, Any]:
         """The run's options as summary.json and recordings echo them."""
         return {"seed": self.seed if self.seed is not None else scenario.seed, "mode": self.mode,
-                "planner": self.planner, "workcell": self.workcell,
+                "planner": self.planner, "collision_monitor": self.collision_monitor, "workcell": self.workcell,
                 "workcell_strategy": self.workcell_strategy if self.workcell else None,
                 "workcell_knows": self.workcell_knows if self.workcell else None,
                 "latency_ms": self.latency_ms, "jitter_ms": self.jitter_ms, "loss": self.loss,
@@ -72,6 +73,8 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--speed", type=positive, default=1.0, help="real-time factor (realtime mode)")
     p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
+    p.add_argument("--no-collision-monitor", action="store_true",
+                   help="run the agents without their onboard sonar collision monitor")
     p.add_argument("--no-workcell", action="store_true", help="run without the workcell computer")
     p.add_argument("--horizon", type=_horizon, default=None, help="workcell search horizon in control periods")
     p.add_argument("--workcell-strategy", choices=STRATEGIES, default=DEFAULT_STRATEGY,
@@ -99,7 +102,8 @@ def run_parser() -> argparse.ArgumentParser:
 
 def spec_from_args(args: argparse.Namespace, scenario_arg: str) -> RunSpec:
     """The run ``deploy run`` flags ask for."""
-    return RunSpec(scenario_arg=scenario_arg, planner=args.planner, workcell=not args.no_workcell,
+    return RunSpec(scenario_arg=scenario_arg, planner=args.planner, collision_monitor=not args.no_collision_monitor,
+                   workcell=not args.no_workcell,
                    workcell_strategy=args.workcell_strategy, workcell_knows=args.workcell_knows,
                    horizon=args.horizon, seed=args.seed, mode=args.mode,
                    speed=args.speed, latency_ms=args.latency_ms, jitter_ms=args.jitter_ms, loss=args.loss,
@@ -140,7 +144,8 @@ def child_plan(spec: RunSpec, scenario: Scenario, endpoint: str | None, out: Pat
         **common, **conf(keys.WORLD)), keys.WORLD, wp)]
     for r in scenario.robots:
         argv = child_argv(ap, scenario=spec.scenario_arg, robot=r.id, planner=spec.planner, seed=spec.seed,
-                          **link, **common, **conf(keys.agent_identity(r.id)))
+                          no_collision_monitor=not spec.collision_monitor, **link, **common,
+                          **conf(keys.agent_identity(r.id)))
         plan.append(ChildSpec(f"robot_agent.{r.id}", "robot_agent", argv, keys.agent_identity(r.id), ap))
     if spec.workcell:
         seed = spec.seed if spec.seed is not None else scenario.seed

@@ -49,6 +49,7 @@ def run_inprocess(
     scenario: Scenario,
     planner: str = "fuzzy",
     workcell: bool = True,
+    collision_monitor: bool = True,
     seed: int | None = None,
     latency_ms: float = 0.0,
     jitter_ms: float = 0.0,
@@ -60,7 +61,7 @@ def run_inprocess(
     cell: str = "cell1",
 ) -> InprocessResult:
     """Run ``scenario`` to the end in lockstep (see the module docstring)."""
-    spec = RunSpec(scenario_arg=scenario.name, planner=planner, workcell=workcell,
+    spec = RunSpec(scenario_arg=scenario.name, planner=planner, collision_monitor=collision_monitor, workcell=workcell,
                    workcell_strategy=workcell_strategy, workcell_knows=workcell_knows, horizon=horizon,
                    seed=seed, latency_ms=latency_ms, jitter_ms=jitter_ms, loss=loss, burst=burst, cell=cell)
     return run_spec(spec, scenario)

@@ -134,6 +134,7 @@ class RunSummary(_Record):
     seed: int | None = None
     mode: str | None = None
     planner: str | None = None
+    collision_monitor: bool | None = None  # the agents' onboard sonar collision monitor was on
     workcell: bool | None = None
     outcome: Outcome
     failure: str | None = None
@@ -157,6 +158,8 @@ class RunSummary(_Record):
     bad_messages: int = 0
     refused: int = 0  # decoded but impossible: advice or TickDone from the future, tick jumps, bad scans
     link_silences: int = 0  # times an agent stopped hearing the workcell (no heartbeat for 3 s)
+    monitor_slow_ticks: int = 0  # ticks an agent's collision monitor lowered its planner's speed, over all robots
+    monitor_stop_ticks: int = 0  # ticks it stopped the robot, over all robots
     processes: list[ProcessExit] = []
     robots: dict[str, RobotResult] = {}
     time_ratio: float | None = None  # time to goal / lower bound
@@ -258,7 +261,8 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
                        downlink=_link_total([a.get("downlink", {}) for a in agents.values()]))
     return RunSummary(
         scenario=scenario.name, scenario_source=scenario.source, seed=world.get("seed", options.get("seed")),
-        mode=options.get("mode"), planner=options.get("planner"), workcell=options.get("workcell"),
+        mode=options.get("mode"), planner=options.get("planner"), collision_monitor=options.get("collision_monitor"),
+        workcell=options.get("workcell"),
         outcome=ws.get("outcome", "failed") if failure is None else "failed", failure=failure,
         sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots),
         interventions=sum(int(a.get("subgoals_applied", 0)) for a in agents.values()),
@@ -270,6 +274,8 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         refused=int(world.get("refused", 0)) + sum(int(a.get("refused", 0)) + int(a.get("scans_refused", 0))
                                                    for a in agents.values()),
         link_silences=sum(int(a.get("link_silences", 0)) for a in agents.values()),
+        monitor_slow_ticks=sum(int(a.get("monitor_slow_ticks", 0)) for a in agents.values()),
+        monitor_stop_ticks=sum(int(a.get("monitor_stop_ticks", 0)) for a in agents.values()),
         processes=[ProcessExit(**p) for p in processes], robots=robots, **_workcell_fields(wc), **harness)
 
 

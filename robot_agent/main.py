@@ -15,7 +15,15 @@ from typing import Any
 
 from cell.scenario import Scenario, load_scenario, scenario_bounds
 from protocol import keys
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args, name, seed
+from protocol.cli import (
+    EXIT_FAILED,
+    EXIT_USAGE,
+    add_link_args,
+    link_from_args,
+    name,
+    positive,
+    seed,
+)
 from protocol.link import derive_seed
 from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
@@ -25,6 +33,7 @@ from protocol.session import (
     open_session,
     setup_logging,
 )
+from robot_agent.collision_monitor import MonitorConfig
 from robot_agent.node import AgentConfig, AgentNode, RobotLimits
 from robot_agent.planners import DEFAULT_PLANNER, PLANNERS, make_planner
 
@@ -39,6 +48,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--seed", type=seed, default=None, help="link seed (default: the scenario's seed)")
     p.add_argument("--workcell-id", default=keys.WORKCELL.name, help="sender id whose subgoals are accepted")
+    p.add_argument("--no-collision-monitor", action="store_true",
+                   help="turn off the onboard sonar collision monitor (slows or stops the planner's command)")
+    p.add_argument("--time-before-collision", type=positive, default=None, metavar="S",
+                   help=f"collision monitor: keep first contact this far ahead [s] "
+                        f"(default {MonitorConfig().time_before_collision_s:g})")
     p.add_argument("--out", type=Path, help="write agent-<id>.json (link and subgoal counters) here on exit")
     p.add_argument("-v", "--verbose", action="store_true")
     add_link_args(p)
@@ -67,8 +81,19 @@ def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> Ag
     config = AgentConfig(cell=args.cell, robot=RobotLimits.from_spec(robots[robot_id]), mode=args.mode,
                          downlink=link_from_args(args, derive_seed(seed, "link")),
                          workcell_id=args.workcell_id, bounds=scenario_bounds(scenario),
-                         sonar_count=scenario.sonar.count)
+                         sonar_count=scenario.sonar.count, sonar_max_range_m=scenario.sonar.max_range_m,
+                         sonar_min_range_m=scenario.sonar.min_range_m,
+                         collision_monitor=monitor_config(args))
     return AgentNode(config, planner)
+
+
+def monitor_config(args: argparse.Namespace) -> MonitorConfig | None:
+    """The collision monitor's parameters the flags ask for (None: off)."""
+    if args.no_collision_monitor:
+        return None
+    if args.time_before_collision is None:
+        return MonitorConfig()
+    return MonitorConfig(time_before_collision_s=args.time_before_collision)
 
 
 def report(node: AgentNode, transport: TransportCounters) -> dict[str, Any]:

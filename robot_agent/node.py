@@ -1,5 +1,7 @@
 """The onboard computer as a bus node: state + sonar in, velocity command out; reports and
-subgoals over the impaired wireless link to and from the workcell.
+subgoals over the impaired wireless link to and from the workcell. Every command of the planner
+passes the onboard collision monitor (``robot_agent.collision_monitor``, on unless the config's
+``collision_monitor`` is None), which may lower or zero its speed but never its turn rate.
 
 Lockstep: the agent acts on tick k once it holds the world's Tick k (sent after the state and scan
 of tick k) and, when a workcell takes part, the workcell's TickDone k-1, so every subgoal sent for
@@ -15,13 +17,15 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 
-from cell.geometry import wrap_angle
+from cell.geometry import sensor_angles, wrap_angle
+from cell.scenario import SonarSpec
 from protocol import keys
 from protocol.link import ImpairedLink, LinkImpairment
 from protocol.messages import (
@@ -36,6 +40,7 @@ from protocol.messages import (
     TickDone,
     VelocityCommand,
 )
+from robot_agent.collision_monitor import CollisionMonitor, MonitorConfig
 from robot_agent.route_follow import RouteFollower
 
 log = logging.getLogger(__name__)
@@ -45,6 +50,7 @@ ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
 LINK_SILENT_S = 3.0  # [s] without a workcell heartbeat: the link is silent
 FUTURE_SLACK_S = 1.0  # [s] advice stamped later than the newest tick by more than this is refused
 MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
+TIME_TOL_S = 1e-9  # [s] sim times this close are equal
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
 
 
@@ -86,6 +92,9 @@ class AgentConfig:
     sonar_count: int | None = None  # sensors of its ring: a scan of another length is refused
     max_subgoal_valid_s: float = MAX_SUBGOAL_VALID_S  # [s] a subgoal is held at most this long after it was sent
     bounds: tuple[float, float, float, float] = (-math.inf, -math.inf, math.inf, math.inf)  # xmin, ymin, xmax, ymax
+    sonar_max_range_m: float = SonarSpec().max_range_m  # [m] a reading this far means nothing sensed
+    sonar_min_range_m: float = SonarSpec().min_range_m  # [m] a reading this near means this near or nearer
+    collision_monitor: MonitorConfig | None = field(default_factory=MonitorConfig)  # None: off
 
 
 @dataclass
@@ -104,6 +113,8 @@ class AgentCounters:
     scans_refused: int = 0  # scans whose length is not the ring's
     refused: int = 0  # impossible messages: advice from the future, a lockstep tick jump
     link_silences: int = 0  # times the workcell fell silent (no heartbeat for LINK_SILENT_S)
+    monitor_slow_ticks: int = 0  # ticks the collision monitor lowered the planner's speed
+    monitor_stop_ticks: int = 0  # ticks it stopped the robot (turning in place still allowed)
 
 
 class AgentNode:
@@ -146,6 +157,8 @@ class AgentNode:
         self._held_counted = False
         self._last_state_wall = 0.0  # [s] clock time of the last state (set by start)
         self._stopped_by_watchdog = False
+        self._monitor: CollisionMonitor | None = None  # built for the ring of the first scan
+        self._scans: deque[tuple[float, np.ndarray, float, float]] = deque()  # (t_sim, ranges, x, y), oldest first
 
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
@@ -290,8 +303,10 @@ class AgentNode:
         robot = self.config.robot
         running = state.status == "running"
         subgoal = self._held if running else None
+        ranges = np.asarray(self._scan.ranges, dtype=float)
         if running:
-            v, omega, pattern = self._steer(state, subgoal, t)
+            v, omega, pattern = self._steer(state, ranges, subgoal, t)
+            v, omega = self._guard(state, ranges, v, omega, t)
         else:
             v, omega, pattern = 0.0, 0.0, None
         if subgoal is not None:
@@ -327,7 +342,8 @@ class AgentNode:
             self.counters.subgoals_stale += 1
             self._held = None
 
-    def _steer(self, state: RobotState, subgoal: Subgoal | None, t: float) -> tuple[float, float, int | None]:
+    def _steer(self, state: RobotState, ranges: np.ndarray, subgoal: Subgoal | None,
+               t: float) -> tuple[float, float, int | None]:
         """The planner's command toward the subgoal, else along the held route, else to the goal."""
         robot = self.config.robot
         goal_distance = math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y)
@@ -344,12 +360,50 @@ class AgentNode:
             self.counters.route_ticks += 1
         else:
             target = robot.goal
-        assert self._scan is not None
         out = self.planner.step(
-            np.asarray(self._scan.ranges, dtype=float), (state.x, state.y, state.theta), target,
+            ranges, (state.x, state.y, state.theta), target,
             robot.max_speed_mps, robot.max_turn_rate_radps, speed_cap_mps=cap, goal_distance_m=goal_distance,
         )
         return float(out.v_mps), float(out.omega_radps), out.pattern
+
+    def _guard(self, state: RobotState, ranges: np.ndarray, v: float, omega: float, t: float) -> tuple[float, float]:
+        """The planner's command through the collision monitor (when on), counting what it did."""
+        cfg = self.config.collision_monitor
+        if cfg is None:
+            return v, omega
+        if self._monitor is None or self._monitor.sensor_count != ranges.size:
+            robot = self.config.robot
+            self._monitor = CollisionMonitor(cfg, sensor_angles(ranges.size), robot.radius_m,
+                                             self.config.sonar_max_range_m, robot.max_accel_mps2,
+                                             self.config.sonar_min_range_m)
+        prev = self._rate_reference(t, ranges.size)
+        self._scans.append((t, ranges, state.x, state.y))
+        if prev is None:
+            out = self._monitor.limit(ranges, v, omega, state.v)
+        else:
+            t0, r0, x0, y0 = prev
+            dt = t - t0
+            out = self._monitor.limit(ranges, v, omega, state.v, prev_ranges_m=r0, dt_s=dt,
+                                      own_speed_mps=math.hypot(state.x - x0, state.y - y0) / dt)
+        if out.action == "slow":
+            self.counters.monitor_slow_ticks += 1
+        elif out.action == "stop":
+            self.counters.monitor_stop_ticks += 1
+        if out.action != "none":
+            log.debug("collision monitor: %s, v %.2f -> %.2f m/s (contact in %.2f s)", out.action, v, out.v_mps,
+                      out.time_to_contact_s)
+        return out.v_mps, out.omega_radps
+
+    def _rate_reference(self, t: float, count: int) -> tuple[float, np.ndarray, float, float] | None:
+        """The newest scan at least ``range_rate_baseline_s`` old (older ones dropped), None if none."""
+        cfg = self.config.collision_monitor
+        assert cfg is not None
+        scans, old = self._scans, cfg.range_rate_baseline_s - TIME_TOL_S
+        while len(scans) > 1 and t - scans[1][0] >= old:
+            scans.popleft()
+        if scans and t - scans[0][0] >= old and scans[0][1].size == count:
+            return scans[0]
+        return None
 
     def _command(self, tick: int, v: float, omega: float, subgoal: tuple[float, float] | None,
                  pattern: int | None) -> VelocityCommand:

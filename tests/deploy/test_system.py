@@ -28,10 +28,12 @@ def summary(out: Path) -> dict:
 
 def test_table1_direct_without_workcell_collides_with_obs1(procs, tmp_path) -> None:
     out = tmp_path / "run"
-    code, text = run_deploy(procs, "table1", "--planner", "direct", "--no-workcell", "--out", str(out))
+    code, text = run_deploy(procs, "table1", "--planner", "direct", "--no-workcell", "--no-collision-monitor",
+                            "--out", str(out))
     assert code == 3, text
     s = summary(out)
-    assert s["outcome"] == "collision"
+    assert s["outcome"] == "collision" and s["collision_monitor"] is False
+    assert (s["monitor_slow_ticks"], s["monitor_stop_ticks"]) == (0, 0)
     (col,) = s["collisions"]
     assert col["other_id"] == "obs1"
     # centres would meet at 9.8 s; contact (0.5 m apart) after the start-up acceleration is ~9.0 s

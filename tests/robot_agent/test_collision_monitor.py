@@ -1,8 +1,9 @@
 """The onboard collision monitor: contact geometry against brute force, the approach, stop and
-closing-object rules on hand-made scans."""
+closing-object rules on hand-made scans, the node's flag and counters, and summary.json."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,12 +12,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cell.geometry import sensor_angles
+from cell.scenario import scenario_from_dict
+from deploy.children import RunSpec
+from deploy.inprocess import run_spec
+from protocol import keys
+from protocol.messages import RobotState, SonarScan, Tick, VelocityCommand
+from robot_agent import main as agent_main
 from robot_agent.collision_monitor import (
     CollisionMonitor,
     MonitorConfig,
     closing_speeds,
     contact_distances,
 )
+from robot_agent.direct import DirectPlanner
+from robot_agent.node import AgentConfig, AgentNode, RobotLimits
 
 RADIUS_M = 0.25
 MAX_RANGE_M = 5.0
@@ -165,3 +174,69 @@ def test_closing_speeds_ignore_own_motion_noise_jumps_and_max_range() -> None:
     assert np.allclose(got, [0.0, 0.0, 0.0, 0.0])
     now[2] = 2.0 + own * dt - 0.15  # behind, closing at 0.5 m/s beyond the robot driving away
     assert closing_speeds(now, prev, dt, own, cos_b, MAX_RANGE_M, CFG)[2] == pytest.approx(0.5)
+
+
+# -- the node ---------------------------------------------------------------------------------
+LIMITS = RobotLimits(id="amr1", goal=(3.0, 7.0), max_speed_mps=0.3, max_turn_rate_radps=math.radians(100),
+                     max_accel_mps2=0.5, radius_m=0.25)
+
+
+def drive(n: AgentNode, ranges: tuple[float, ...], k: int = 0) -> VelocityCommand:
+    """One lockstep tick without a workcell: the robot heads for its goal straight ahead at 0.3 m/s."""
+    t = k * 0.1
+    out = n.on_message(keys.robot_key("c", "amr1", "state"),
+                       RobotState(sender="world", t_sim=t, robot_id="amr1", tick=k, x=3.0, y=0.1 + 0.03 * k,
+                                  theta=math.pi / 2, v=0.3, omega=0.0), 0.0)
+    out += n.on_message(keys.robot_key("c", "amr1", "sonar"),
+                        SonarScan(sender="world", t_sim=t, robot_id="amr1", tick=k, ranges=ranges), 0.0)
+    out += n.on_message(keys.sim_key("c", "tick"),
+                        Tick(sender="world", t_sim=t, tick=k, dt_s=0.1, robots=("amr1",), workcell=False), 0.0)
+    return next(m for _, m in out if isinstance(m, VelocityCommand))
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_the_node_runs_the_monitor_after_the_planner_unless_it_is_off(on: bool) -> None:
+    cfg = AgentConfig(cell="c", robot=LIMITS, collision_monitor=MonitorConfig() if on else None)
+    n = AgentNode(cfg, DirectPlanner())  # full speed at the goal, sonar or not
+    free, near, close = (5.0,) * 16, (0.3,) + (5.0,) * 15, (0.15,) + (5.0,) * 15
+    cmds = [drive(n, r, k) for k, r in enumerate((free, near, close))]
+    if on:
+        assert [c.v for c in cmds] == [0.3, pytest.approx(0.3 / T, abs=1e-3), 0.0]
+        assert (n.counters.monitor_slow_ticks, n.counters.monitor_stop_ticks) == (1, 1)
+    else:
+        assert [c.v for c in cmds] == [0.3, 0.3, 0.3]
+        assert (n.counters.monitor_slow_ticks, n.counters.monitor_stop_ticks) == (0, 0)
+    assert {c.omega for c in cmds} == {0.0}
+    assert n.stats()["monitor_stop_ticks"] == n.counters.monitor_stop_ticks
+
+
+def test_the_flags_turn_it_off_and_set_its_time() -> None:
+    p = agent_main.build_parser()
+    assert agent_main.monitor_config(p.parse_args(["table1"])) == MonitorConfig()
+    assert agent_main.monitor_config(p.parse_args(["table1", "--no-collision-monitor"])) is None
+    assert agent_main.monitor_config(p.parse_args(["table1", "--time-before-collision", "2"])) == MonitorConfig(
+        time_before_collision_s=2.0)
+
+
+# -- a run -------------------------------------------------------------------------------------
+def wall_ahead() -> dict:
+    """A short wall across the straight line to the goal (the direct planner drives into it)."""
+    return {"version": 1, "name": "wall_ahead", "dt": 0.1, "duration": 15.0, "seed": 0, "goal_tolerance": 0.15,
+            "robots": [{"id": "amr1", "start": [0.0, 0.0], "heading": 90.0, "goal": [0.0, 5.0], "max_speed": 0.5,
+                        "max_turn_rate": 100, "max_accel": 0.5, "radius": 0.25}],
+            "walls": [[[-1.0, 2.5], [1.0, 2.5]]]}
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_the_monitor_counters_land_in_summary_json(tmp_path, on: bool) -> None:
+    spec = RunSpec(scenario_arg="wall_ahead", planner="direct", workcell=False, collision_monitor=on)
+    run_spec(spec, scenario_from_dict(wall_ahead()), out=tmp_path)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["collision_monitor"] is on
+    if on:  # held short of the wall, pushing against it until the time runs out
+        assert s["outcome"] == "timeout" and s["collisions"] == []
+        assert s["monitor_slow_ticks"] > 0 and s["monitor_stop_ticks"] > 50
+        assert 0.0 < s["min_clearance_m"] < 0.2
+    else:
+        assert s["outcome"] == "collision"
+        assert (s["monitor_slow_ticks"], s["monitor_stop_ticks"]) == (0, 0)
