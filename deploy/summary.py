@@ -294,6 +294,9 @@ def format_summary(s: RunSummary) -> str:
         f"collisions {len(s.collisions)}, interventions {s.interventions} subgoals applied "
         f"({s.intervention_ticks} ticks)",
     ]
+    if s.monitor_slow_ticks or s.monitor_stop_ticks:
+        lines.append(f"  collision monitor: slowed the robot on {s.monitor_slow_ticks} ticks, "
+                     f"stopped it on {s.monitor_stop_ticks}")
     for c in s.collisions:
         lines.append(f"  collision: {c.robot_id} with {c.other_id} at t={c.t:.1f} s ({c.x:.2f}, {c.y:.2f})")
     for ep in s.intervention_episodes or []:

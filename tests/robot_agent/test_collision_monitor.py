@@ -15,6 +15,7 @@ from cell.geometry import sensor_angles
 from cell.scenario import scenario_from_dict
 from deploy.children import RunSpec
 from deploy.inprocess import run_spec
+from deploy.summary import RunSummary, format_summary
 from protocol import keys
 from protocol.messages import RobotState, SonarScan, Tick, VelocityCommand
 from robot_agent import main as agent_main
@@ -233,10 +234,13 @@ def test_the_monitor_counters_land_in_summary_json(tmp_path, on: bool) -> None:
     run_spec(spec, scenario_from_dict(wall_ahead()), out=tmp_path)
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["collision_monitor"] is on
+    text = format_summary(RunSummary.read(tmp_path / "summary.json"))
     if on:  # held short of the wall, pushing against it until the time runs out
         assert s["outcome"] == "timeout" and s["collisions"] == []
         assert s["monitor_slow_ticks"] > 0 and s["monitor_stop_ticks"] > 50
         assert 0.0 < s["min_clearance_m"] < 0.2
+        assert f"stopped it on {s['monitor_stop_ticks']}" in text
     else:
         assert s["outcome"] == "collision"
         assert (s["monitor_slow_ticks"], s["monitor_stop_ticks"]) == (0, 0)
+        assert "collision monitor" not in text
