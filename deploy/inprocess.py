@@ -55,7 +55,7 @@ def run_inprocess(
     jitter_ms: float = 0.0,
     loss: float = 0.0,
     burst: BurstLoss | None = None,
-    workcell_strategy: str = "paper",
+    workcell_strategy: str = workcell_main.DEFAULT_STRATEGY,
     workcell_knows: str = workcell_main.DEFAULT_KNOWLEDGE,
     horizon: int | None = None,
     cell: str = "cell1",

@@ -12,7 +12,7 @@ from workcell_server.spacetime import SpacetimeConfig, SpacetimePlanner
 from workcell_server.vo import VOConfig, VOPlanner
 
 STRATEGIES = ("paper", "vo", "spacetime")  # the paper's search, the VO baseline, space-time along the route
-DEFAULT_STRATEGY = "paper"
+DEFAULT_STRATEGY = "spacetime"  # the paper's search ("paper") stays the baseline and reproduces Table I
 
 
 class StrategyPlanner:

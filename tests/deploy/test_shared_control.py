@@ -41,7 +41,8 @@ def _check_safe_arrival(summary: RunSummary, label: str) -> None:
 
 
 def test_table1_shared_control_reaches_goal_at_speed() -> None:
-    s = run_inprocess(load_scenario("table1"), planner="fuzzy", workcell=True, seed=0).summary
+    # the paper's own search reproduces its Table I
+    s = run_inprocess(load_scenario("table1"), planner="fuzzy", workcell=True, seed=0, workcell_strategy="paper").summary
     _check_safe_arrival(s, "table1")
     assert s.interventions >= 1
     assert s.time_ratio <= TABLE1_RATIO_MAX, s.time_to_goal_s
