@@ -194,8 +194,12 @@ class CollisionMonitor:
 
     def limit(self, ranges_m: np.ndarray, v_mps: float, omega_radps: float, speed_mps: float,
               prev_ranges_m: np.ndarray | None = None, dt_s: float | None = None,
-              own_speed_mps: float | None = None) -> MonitorOutput:
+              own_speed_mps: float | None = None, brake_only: bool = False) -> MonitorOutput:
         """The command (v, omega) limited by the approach and stop rules.
+
+        With ``brake_only`` (the robot follows a workcell plan that already times its way past
+        the moving vehicles) only the stop rule acts, on the sensed points as they are: slowing
+        for a vehicle the plan passes in front of would make the robot late where it must not be.
 
         Args:
             ranges_m: ``(S,)`` sonar ranges now [m], sensor order.
@@ -209,9 +213,12 @@ class CollisionMonitor:
         v = float(v_mps)
         if v < MIN_SPEED_MPS:
             return MonitorOutput(v, omega_radps, "none", math.inf)
+        if brake_only:
+            prev_ranges_m = None
         sensed = self.sense(ranges_m, prev_ranges_m, dt_s, speed_mps if own_speed_mps is None else own_speed_mps)
         ttc = self.time_to_contact(sensed, v, omega_radps)
-        v_lim = v if ttc >= self.cfg.time_before_collision_s else self._approach_speed(sensed, v, omega_radps)
+        approach = not brake_only and ttc < self.cfg.time_before_collision_s
+        v_lim = self._approach_speed(sensed, v, omega_radps) if approach else v
         if v_lim >= MIN_SPEED_MPS and self._within_braking(sensed, v_lim, omega_radps, speed_mps):
             v_lim = 0.0
         if v_lim < MIN_SPEED_MPS:

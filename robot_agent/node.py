@@ -396,13 +396,14 @@ class AgentNode:
                                              self.config.sonar_min_range_m)
         prev = self._rate_reference(t, ranges.size)
         self._scans.append((t, ranges, state.x, state.y))
+        planned = self._held is not None and self._held.has_plan  # the workcell times the way past vehicles
         if prev is None:
-            out = self._monitor.limit(ranges, v, omega, state.v)
+            out = self._monitor.limit(ranges, v, omega, state.v, brake_only=planned)
         else:
             t0, r0, x0, y0 = prev
             dt = t - t0
             out = self._monitor.limit(ranges, v, omega, state.v, prev_ranges_m=r0, dt_s=dt,
-                                      own_speed_mps=math.hypot(state.x - x0, state.y - y0) / dt)
+                                      own_speed_mps=math.hypot(state.x - x0, state.y - y0) / dt, brake_only=planned)
         if out.action == "slow":
             self.counters.monitor_slow_ticks += 1
         elif out.action == "stop":
