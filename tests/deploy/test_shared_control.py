@@ -25,7 +25,7 @@ IMPAIRED = {"latency_ms": 200.0, "jitter_ms": 50.0, "loss": 0.1}
 # The goal is 1.15 (the paper: the robot kept its max speed). With C_t = 5.5 s and a 0.2 s
 # subgoal turn lead (workcell.yaml sweep) table1 takes 26.3 s = 1.143 x the 23 s lower bound.
 TABLE1_RATIO_MAX = 1.15
-SHIPPED_MOVING = ("head_on", "crossing", "crossing_both_sides", "patrol_corridor")
+SHIPPED_MOVING = ("head_on", "crossing", "crossing_both_sides", "patrol_corridor", "two_robots")
 SEEDS = (0, 1, 2, 3, 4)
 GENERATED = moving_scenes(per_kind=4, seed=0)
 GENERATED_SEEDS = (0,)  # seeds 1-4 pass too (the C_t sweep in workcell.yaml); kept short here

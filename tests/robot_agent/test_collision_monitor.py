@@ -143,6 +143,17 @@ def test_a_closing_object_ahead_slows_the_robot_earlier_than_a_static_one() -> N
     assert out.action == "slow" and out.v_mps == pytest.approx(0.7 / T - u, abs=1e-3)
 
 
+def test_brake_only_while_a_plan_is_followed_keeps_the_stop_rule_alone() -> None:
+    m, v, dt, u = monitor(), 0.3, 0.3, 0.4
+    closing = dict(prev_ranges_m=scan(s0=0.7 + (v + u) * dt), dt_s=dt)
+    # the approach rule would slow for an object closing 0.7 m ahead; brake-only lets the plan drive
+    assert m.limit(scan(s0=0.7), v, 0.0, v, **closing).action == "slow"
+    assert m.limit(scan(s0=0.7), v, 0.0, v, **closing, brake_only=True).action == "none"
+    # ... but a wall within the braking distance still stops it
+    out = m.limit(scan(s0=0.3, s1=0.32, s15=0.32), 0.5, 0.0, speed_mps=0.5, brake_only=True)
+    assert (out.v_mps, out.action) == (0.0, "stop")
+
+
 def test_turning_in_place_is_always_allowed() -> None:
     m = monitor()
     boxed = np.full(S, 0.15)  # something at min range all around

@@ -131,3 +131,25 @@ def test_a_person_walking_at_a_machine_is_predicted_to_stop_at_it() -> None:
 def p_pred_of(p: SpacetimePlanner, mover: MoverView):
     from workcell_server.predict import predict_agents
     return predict_agents([robot()], [mover], 0.0)
+
+
+def test_robots_are_planned_jointly_the_later_round_the_earlier_ones_plan() -> None:
+    # two robots head-on on one line: amr1 (first by id) plans first; amr2 plans round amr1's plan,
+    # so they do not both dodge to the same side, and keep right means opposite sides of the line
+    p = planner()
+    a = RobotView(id="amr1", t_s=0.0, x=0.0, y=0.0, theta=0.0, v=0.4, omega=0.0, goal=(10.0, 0.0), max_speed_mps=0.4,
+                  max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+    b = RobotView(id="amr2", t_s=0.0, x=4.0, y=0.0, theta=math.pi, v=0.4, omega=0.0, goal=(-6.0, 0.0),
+                  max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+    d2, d1 = p.decide([b, a], [], 0.0)  # input order does not set the priority
+    assert d1.triggered and not d1.fallback and d1.plan is not None
+    xy1 = np.array(d1.plan.xy)
+    assert xy1[-1, 1] < 0.0  # amr1 (heading +x) keeps right: to -y
+    # amr2 plans round amr1's plan: its own route at top speed now clears it, so it is left alone
+    assert not d2.triggered
+    t = d1.plan.t0_s + d1.plan.dt_s * np.arange(len(xy1))
+    gap = np.hypot(xy1[:, 0] - (4.0 - 0.4 * t), xy1[:, 1]) - 0.5
+    assert gap.min() >= p.st.margin_m - 1e-9
+    # planned alone, without amr1's plan, amr2 would have been advised too (both would dodge)
+    (alone,) = planner().decide([b], [MoverView(id="amr1", t_s=0.0, x=0.0, y=0.0, vx=0.4, vy=0.0, radius_m=0.25)], 0.0)
+    assert alone.triggered
