@@ -81,3 +81,50 @@ def test_when_the_world_dies_the_others_exit_within_2_s(procs, hub, tmp_path) ->
         p.communicate(timeout=10)
         assert p.returncode == 0
     assert time.monotonic() - t0 < 2.0
+
+
+def test_kill_9_of_the_agent_ends_the_run_as_a_failure_with_the_trajectory_so_far(procs, hub, tmp_path) -> None:
+    import time
+
+    from protocol.cli import EXIT_FAILED
+
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--out", str(tmp_path)]
+    world = procs.start("-m", "world_sim", "table1", *common)
+    agent = procs.start("-m", "robot_agent", "table1", *common)
+    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
+    agent.send_signal(signal.SIGKILL)
+    world.communicate(timeout=20)
+    t0 = time.monotonic()
+    wc.communicate(timeout=10)
+    assert time.monotonic() - t0 < 2.0 and wc.returncode == 0  # the workcell follows the world out
+    assert world.returncode == EXIT_FAILED  # the robot cannot go on without its onboard computer
+    stats = json.loads((tmp_path / "world.json").read_text())
+    assert stats["failure"].startswith("agent amr1 went away at t=")
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert int(lines[-1].split(",")[0]) >= 30  # every tick up to the kill
+
+
+def test_a_frozen_agent_in_real_time_is_stopped_by_the_world_and_drives_on_after(procs, hub, tmp_path) -> None:
+    import time
+
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
+    world = procs.start("-m", "world_sim", "corridor_door", "--no-workcell", "--speed", "3", *common)  # nothing moves
+    agent = procs.start("-m", "robot_agent", "corridor_door", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
+    agent.send_signal(signal.SIGSTOP)
+    time.sleep(2.0)  # the fault: the onboard computer hangs for 2 s
+    agent.send_signal(signal.SIGCONT)
+    world.communicate(timeout=120)
+    assert world.returncode == 0  # reached: the fault cost time, nothing else
+    stats = json.loads((tmp_path / "world.json").read_text())
+    assert stats["failure"] is None and stats["command_timeouts"] >= 1
+    rows = [ln.split(",") for ln in (tmp_path / "trajectory.csv").read_text().splitlines()[1:]]
+    robot = [(float(r[1]), float(r[7])) for r in rows if r[2] == "robot"]
+    # stopped within the 0.3 s timeout (+ a tick) for most of the 2 s, and moving again after
+    k = next(i for i, (t, v) in enumerate(robot) if t > 2.0 and v == 0.0)  # the world stopped it
+    end = next(i for i in range(k, len(robot)) if robot[i][1] > 0.0)  # the agent is back
+    assert robot[end][0] - robot[k][0] >= 3.0  # held still for most of the 2 s (6 s of sim time at --speed 3)
+    assert any(v > 0.1 for _, v in robot[end:])  # and it drives on to the goal
