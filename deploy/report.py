@@ -189,7 +189,8 @@ def _intro(runs: Sequence[Run], title: str) -> list[str]:
             f"loss: {', '.join(f'{x:g}' for x in loss) or '-'}. Every run is the real processes over Zenoh in "
             "lockstep; a planner without the workcell uses no link and is listed once (\"no link\").", "",
             "Success = reached the goal; collision = touched a moving obstacle, a wall or clutter; time ratio = "
-            "time to goal / (straight-line distance / top speed), over the runs that reached the goal; "
+            "time to goal / lower bound (the shortest collision-free route through the layout / top speed; the "
+            "straight line on an open floor), over the runs that reached the goal; "
             "clearance = smallest boundary-to-boundary gap over the run (0 or less = contact). "
             "Intervals are 95 % Wilson intervals.", "", "## Results", ""]
 
