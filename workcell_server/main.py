@@ -28,7 +28,7 @@ from protocol.session import (
 )
 from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
-from workcell_server.routes import RouteManager, check_routes
+from workcell_server.routes import RouteManager, check_routes, parking_layout
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
 from workcell_server.vo import VOConfig
 
@@ -61,16 +61,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def build_routes(args: argparse.Namespace, cell: Scenario | None) -> RouteManager | None:
+def build_routes(args: argparse.Namespace, cell: Scenario | None, known: dict | None = None) -> RouteManager | None:
     """The route guard when the workcell knows the layout (None with ``tracks`` or no cell);
-    every robot of the cell file must have a route to its goal.
+    every robot of the cell file must have a route to its goal. With the ``known`` vehicles'
+    routes, routes keep clear of where those on one-way routes end up parked, where they can.
 
     Raises:
         NoRouteError: A robot has no route (the message names the robot and the goal).
     """
     if args.workcell_knows == "tracks" or cell is None:
         return None
-    routes = RouteManager(Layout.from_scenario(cell))
+    layout = Layout.from_scenario(cell)
+    routes = RouteManager(layout, parked=parking_layout(layout, list((known or {}).values())))
     check_routes(cell, routes.layout, routes.config.margin_m)  # a goal nobody can reach: an error now
     return routes
 
@@ -105,7 +107,7 @@ def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> Workce
             raise ValueError(f"--workcell-knows {args.workcell_knows} needs --cell-file (or --workcell-knows tracks)")
         cell = load_scenario(args.cell_file)
     known = {o.id: o for o in cell.obstacles if o.route_known} if cell and args.workcell_knows == "layout+routes" else {}
-    routes = build_routes(args, cell)
+    routes = build_routes(args, cell, known)
     planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known)
     return WorkcellNode(node_conf, planner, routes=routes, known_routes=known)
 

@@ -17,13 +17,14 @@ from __future__ import annotations
 import logging
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cell.polyline import cumulative_length, point_at, project
-from cell.routing import Layout, NoRouteError, plan_route
-from cell.scenario import Scenario
+from cell.routing import Layout, NoRouteError, PlannedRoute, plan_route
+from cell.scenario import ObstacleSpec, Scenario
 
 log = logging.getLogger(__name__)
 
@@ -120,9 +121,12 @@ class _Track:
 class RouteManager:
     """Plans, re-plans and watches the route of every robot (see the module docstring)."""
 
-    def __init__(self, layout: Layout, config: RouteConfig | None = None) -> None:
+    def __init__(self, layout: Layout, config: RouteConfig | None = None, parked: Layout | None = None) -> None:
         self.layout = layout
         self.config = config or RouteConfig()
+        # the layout with the places where vehicles on known one-way routes end up parked: routes
+        # keep clear of them where they can (a parked cart on a route corner blocks it for good)
+        self.parked = parked
         self._tracks: dict[str, _Track] = {}
         self.plans: list[RoutePlan] = []  # every version planned, in order
         self.stalls: dict[str, int] = {}  # robot id -> stalls detected
@@ -131,7 +135,7 @@ class RouteManager:
              t_s: float, reason: str = "plan") -> RoutePlan:
         """Plan (or re-plan) ``robot_id``'s route; raises NoRouteError naming the robot and goal."""
         try:
-            route = plan_route(self.layout, start, goal, radius_m, self.config.margin_m)
+            route = self.route_from(start, goal, radius_m)
         except NoRouteError as exc:
             raise NoRouteError(f"robot {robot_id}: {exc}") from None
         old = self._tracks.get(robot_id)
@@ -141,6 +145,16 @@ class RouteManager:
         self._tracks[robot_id] = _Track(plan, pts, cumulative_length(pts))
         self.plans.append(plan)
         return plan
+
+    def route_from(self, start: tuple[float, float], goal: tuple[float, float], radius_m: float) -> PlannedRoute:
+        """The shortest route clear of the parking places too where there is one, else through
+        the layout alone; raises NoRouteError."""
+        if self.parked is not None:
+            try:
+                return plan_route(self.parked, start, goal, radius_m, self.config.margin_m)
+            except NoRouteError:
+                pass
+        return plan_route(self.layout, start, goal, radius_m, self.config.margin_m)
 
     def route_points(self, robot_id: str) -> np.ndarray | None:
         """The (N, 2) waypoints [m] of ``robot_id``'s current route, None before it has one."""
@@ -190,3 +204,20 @@ class RouteManager:
         cfg = self.config
         x, y = point_at(track.pts, track.cum, min(cfg.detour_ahead_m, float(track.cum[-1])))
         return Detour(r.id, x, y, cfg.detour_speed_frac * r.max_speed_mps, t_s + cfg.detour_valid_s)
+
+
+def parking_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | None:
+    """``layout`` plus a block (an octagon of the vehicle's radius) where each vehicle on a known
+    one-way route stops for good; None if there is none."""
+    spots = []
+    for o in known:
+        if o.waypoints is None or o.repeat != "once":
+            continue
+        x, y = o.waypoints[-1]
+        r = o.radius_m / math.cos(math.pi / 8)  # the octagon contains the disc
+        spots.append(tuple((x + r * math.cos(a), y + r * math.sin(a)) for a in np.arange(8) * math.pi / 4 + math.pi / 8))
+    if not spots:
+        return None
+    walls = [tuple(w.coords) for w in layout.walls]
+    machines = [tuple(m.exterior.coords)[:-1] for m in layout.machines]
+    return Layout.from_geometry(walls, [*machines, *spots])

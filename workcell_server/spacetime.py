@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from cell.polyline import cumulative_length, project
 from cell.route_prediction import predict as predict_along_route
-from cell.routing import NoRouteError, plan_route
+from cell.routing import NoRouteError
 from cell.scenario import ObstacleSpec
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
@@ -178,8 +178,7 @@ class SpacetimePlanner:
         if math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
             assert self.routes is not None
             try:
-                return _Path.of(plan_route(self.routes.layout, (x, y), robot.goal, robot.radius_m,
-                                           self.routes.config.margin_m).waypoints)
+                return _Path.of(self.routes.route_from((x, y), robot.goal, robot.radius_m).waypoints)
             except NoRouteError:
                 pass
         return path

@@ -73,3 +73,25 @@ def test_unreachable_goal_is_an_error_naming_robot_and_goal() -> None:
     with pytest.raises(NoRouteError, match=r"robot amr1: no route from its start \(3, 0.1\) to its goal \(3, 7\)"):
         check_routes(cell, Layout.from_geometry(walls=[[(2.0, 6.5), (4.0, 6.5), (4.0, 7.5), (2.0, 7.5), (2.0, 6.5)]]))
     check_routes(cell, boxed)  # a box elsewhere does not matter
+
+
+def test_routes_keep_clear_of_where_one_way_vehicles_end_up_parked_where_they_can() -> None:
+    from shapely.geometry import LineString, Point
+
+    from cell.scenario import ObstacleSpec
+    from workcell_server.routes import parking_layout
+
+    cart = ObstacleSpec(id="cart", radius_m=0.35, speed_mps=0.6, waypoints=((9.0, 3.0), (5.0, 0.0)), route_known=True)
+    patrol = ObstacleSpec(id="agv", radius_m=0.35, speed_mps=0.3, waypoints=((0.0, 3.0), (9.0, 3.0)),
+                          repeat="patrol", route_known=True)
+    open_floor = Layout.from_geometry()
+    parked = parking_layout(open_floor, [cart, patrol])
+    assert parked is not None and len(parked.machines) == 1  # only the one-way cart parks for good
+    routes = RouteManager(open_floor, parked=parked)
+    route = routes.route_from((0.0, 0.0), (10.0, 0.0), 0.25)
+    assert LineString(route.waypoints).distance(Point(5.0, 0.0)) >= 0.35 + 0.25  # round the parked cart
+    # a corridor the parked cart blocks: the route goes through anyway (the cart may not be there yet)
+    corridor = Layout.from_geometry(walls=[[(-1.0, -0.6), (11.0, -0.6), (11.0, 0.6), (-1.0, 0.6), (-1.0, -0.6)]])
+    blocked = RouteManager(corridor, parked=parking_layout(corridor, [cart]))
+    assert blocked.route_from((0.0, 0.0), (10.0, 0.0), 0.25).length_m == pytest.approx(10.0)
+    assert parking_layout(open_floor, [patrol]) is None
