@@ -45,7 +45,7 @@ class WorldNodeConfig:
     workcell: bool = True  # expect a workcell (lockstep waits for its TickDone)
     stall_timeout_s: float = 30.0  # [s] wall time without progress in lockstep -> failure
     command_timeout_s: float = 0.3  # [s] real time: a robot without a fresh command this long is stopped
-    workcell_timeout_s: float = 2.0  # [s] lockstep: a workcell silent this long is left out until it is back
+    workcell_timeout_s: float = 2.0  # [s] a workcell silent this long is left out until it is back
 
 
 class WorldNode:
@@ -81,6 +81,7 @@ class WorldNode:
         self._last: dict[str, Command] = {r: Command(0.0, 0.0) for r in self.robot_ids}
         self._workcell_done = -1
         self._workcell_live = config.workcell  # False while the workcell is gone or frozen
+        self._last_done_wall: float | None = None  # real time: clock time of the newest TickDone
         self._workcell_since = 0  # first tick whose TickDone is expected (after a rejoin: the next one)
         self._waiting_since: float | None = None  # clock time the world began to wait on the workcell alone
         self.workcell_degraded: list[dict[str, Any]] = []  # intervals it was left out
@@ -134,6 +135,7 @@ class WorldNode:
                 log.warning("TickDone %d from the future (world at tick %d) refused", msg.tick, self.world.tick)
                 return []
             self._workcell_done = max(self._workcell_done, msg.tick)
+            self._last_done_wall = now
             if not self._workcell_live and self.config.workcell and keys.WORKCELL in self._present:
                 self._workcell_back("it answers again")
         else:
@@ -273,6 +275,11 @@ class WorldNode:
 
     def _step_realtime(self, now: float) -> list[tuple[str, Message]]:
         assert self._next_step_wall is not None
+        if self._last_done_wall is None:
+            self._last_done_wall = now  # the workcell's silence counts from the first tick
+        elif self._workcell_live and self.config.workcell and now - self._last_done_wall > self.config.workcell_timeout_s:
+            # a frozen workcell: the robots go on with their onboard planners (it rejoins when it answers)
+            self._workcell_lost(f"silent for {now - self._last_done_wall:.1f} s")
         period = self.scenario.dt_s / self.config.speed
         self._next_step_wall += period
         if self._next_step_wall < now:  # fell behind: do not try to catch up in a burst

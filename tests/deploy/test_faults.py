@@ -51,3 +51,32 @@ def test_a_frozen_workcell_is_left_out_and_rejoins(procs, hub, tmp_path) -> None
     (interval,) = stats["workcell_degraded"]  # (the run ends before it wakes; rejoining: test_fail_safe)
     assert interval["why"].startswith("silent for") and interval["t_start_s"] == pytest.approx(3.0, abs=0.2)
     assert traj.count(b"\n") > 200  # the whole run is there
+
+
+def _run_realtime(procs, hub, out, freeze: str, scenario: str = "table1") -> tuple[dict[str, int], dict]:
+    """A real-time run at --speed 2 with a 5 s SIGSTOP of one process from world tick 20."""
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(out)]
+    p = {"world": procs.start("-m", "world_sim", scenario, "--speed", "2", *common),
+         "agent": procs.start("-m", "robot_agent", scenario, *common),
+         "workcell": procs.start("-m", "workcell_server", "--cell-file", scenario, *common)}
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
+    p[freeze].send_signal(signal.SIGSTOP)
+    time.sleep(FREEZE_S)
+    p[freeze].send_signal(signal.SIGCONT)
+    p["world"].communicate(timeout=120)
+    for name in ("agent", "workcell"):
+        p[name].communicate(timeout=20)
+    return {k: v.returncode for k, v in p.items()}, json.loads((out / "world.json").read_text())
+
+
+@pytest.mark.parametrize("frozen", ["world", "workcell"])
+def test_a_5_s_freeze_in_real_time_ends_in_an_outcome_not_a_hang(procs, hub, tmp_path, frozen) -> None:
+    codes, stats = _run_realtime(procs, hub, tmp_path, frozen)
+    assert stats["failure"] is None and codes["world"] in (0, 3, 4)  # an outcome, no failure
+    assert codes["agent"] == codes["workcell"] == 0  # the others end cleanly with the world
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert int(lines[-1].split(",")[0]) == stats["ticks"]  # the whole run is there
+    if frozen == "workcell":  # left out while frozen, the robot on its own planner, then back
+        (interval,) = stats["workcell_degraded"]
+        assert interval["why"].startswith("silent for") and interval["t_end_s"] is not None
