@@ -106,7 +106,7 @@ def test_kill_9_of_the_agent_ends_the_run_as_a_failure_with_the_trajectory_so_fa
     assert int(lines[-1].split(",")[0]) >= 30  # every tick up to the kill
 
 
-def test_a_frozen_agent_in_real_time_is_stopped_by_the_world_and_drives_on_after(procs, hub, tmp_path) -> None:
+def test_an_agent_frozen_5_s_in_real_time_is_stopped_by_the_world_and_drives_on_after(procs, hub, tmp_path) -> None:
     import time
 
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
@@ -115,7 +115,7 @@ def test_a_frozen_agent_in_real_time_is_stopped_by_the_world_and_drives_on_after
     agent = procs.start("-m", "robot_agent", "corridor_door", *common)
     wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
     agent.send_signal(signal.SIGSTOP)
-    time.sleep(2.0)  # the fault: the onboard computer hangs for 2 s
+    time.sleep(5.0)  # the fault: the onboard computer hangs for 5 s
     agent.send_signal(signal.SIGCONT)
     world.communicate(timeout=120)
     assert world.returncode == 0  # reached: the fault cost time, nothing else
@@ -126,5 +126,5 @@ def test_a_frozen_agent_in_real_time_is_stopped_by_the_world_and_drives_on_after
     # stopped within the 0.3 s timeout (+ a tick) for most of the 2 s, and moving again after
     k = next(i for i, (t, v) in enumerate(robot) if t > 2.0 and v == 0.0)  # the world stopped it
     end = next(i for i in range(k, len(robot)) if robot[i][1] > 0.0)  # the agent is back
-    assert robot[end][0] - robot[k][0] >= 3.0  # held still for most of the 2 s (6 s of sim time at --speed 3)
+    assert robot[end][0] - robot[k][0] >= 12.0  # held still for most of the 5 s (15 s of sim time at --speed 3)
     assert any(v > 0.1 for _, v in robot[end:])  # and it drives on to the goal
