@@ -128,3 +128,55 @@ def test_an_agent_frozen_5_s_in_real_time_is_stopped_by_the_world_and_drives_on_
     end = next(i for i in range(k, len(robot)) if robot[i][1] > 0.0)  # the agent is back
     assert robot[end][0] - robot[k][0] >= 12.0  # held still for most of the 5 s (15 s of sim time at --speed 3)
     assert any(v > 0.1 for _, v in robot[end:])  # and it drives on to the goal
+
+
+def test_kill_9_of_the_workcell_in_lockstep_leaves_it_out_and_the_run_goes_on(procs, hub, tmp_path) -> None:
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--out", str(tmp_path)]
+    world = procs.start("-m", "world_sim", "table1", *common)
+    procs.start("-m", "robot_agent", "table1", *common)
+    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
+    wc.send_signal(signal.SIGKILL)
+    world.communicate(timeout=90)
+    assert world.returncode in (0, 3, 4)  # an outcome, not a failure: the robot on its onboard planner
+    stats = json.loads((tmp_path / "world.json").read_text())
+    assert stats["failure"] is None and stats["workcell_degraded"][0]["why"] == "went away"
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert int(lines[-1].split(",")[0]) == stats["ticks"]
+
+
+def test_kill_9_of_the_world_in_lockstep_keeps_the_trajectory_and_the_others_exit(procs, hub, tmp_path) -> None:
+    import time
+
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint]
+    world = procs.start("-m", "world_sim", "table1", *common, "--out", str(tmp_path))
+    agent = procs.start("-m", "robot_agent", "table1", *common)
+    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
+    world.send_signal(signal.SIGKILL)
+    t0 = time.monotonic()
+    for p in (agent, wc):
+        p.communicate(timeout=10)
+        assert p.returncode == 0
+    assert time.monotonic() - t0 < 2.0
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert int(lines[-1].split(",")[0]) >= 29  # every tick up to the kill
+
+
+def test_kill_9_of_the_agent_in_real_time_ends_the_run_as_a_failure_naming_it(procs, hub, tmp_path) -> None:
+    from protocol.cli import EXIT_FAILED
+
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
+    world = procs.start("-m", "world_sim", "table1", "--no-workcell", "--speed", "2", *common)
+    agent = procs.start("-m", "robot_agent", "table1", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
+    agent.send_signal(signal.SIGKILL)
+    world.communicate(timeout=20)
+    assert world.returncode == EXIT_FAILED
+    stats = json.loads((tmp_path / "world.json").read_text())
+    assert stats["failure"].startswith("agent amr1 went away at t=")
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
+    assert int(lines[-1].split(",")[0]) >= 20
