@@ -21,6 +21,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -41,6 +42,7 @@ __all__ = [
     "PlannedRoute",
     "VisibilityGraph",
     "plan_route",
+    "route_lengths",
     "shortest_route_length",
 ]
 
@@ -254,6 +256,22 @@ def shortest_route_length(layout: Layout, start: Sequence[float], goal: Sequence
         NoRouteError: No route at all.
     """
     return plan_route(layout, start, goal, radius_m, margin_m=0.0).length_m
+
+
+def route_lengths(scenario: Scenario) -> list[float | None]:
+    """Shortest collision-free route [m] (margin 0) of each robot of ``scenario`` through its
+    layout, None where there is none; the straight line on a floor without walls. Over the top
+    speed it is the run's lower bound."""
+    if not scenario.walls and not scenario.machines:
+        return [math.dist(r.start, r.goal) for r in scenario.robots]
+    layout = Layout.from_scenario(scenario)
+    out: list[float | None] = []
+    for r in scenario.robots:
+        try:
+            out.append(shortest_route_length(layout, r.start, r.goal, r.radius_m))
+        except NoRouteError:
+            out.append(None)
+    return out
 
 
 def free_reach(layout: Layout, start: Sequence[float], end: Sequence[float], clearance_m: float,

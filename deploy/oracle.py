@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import sys
 import time
 from collections.abc import Iterable, Sequence
@@ -24,8 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from cell.oracle import CELL_M, oracle
-from cell.routing import Layout, NoRouteError, shortest_route_length
+from cell.routing import route_lengths
 from cell.scenario import Scenario, ScenarioError, load_scenario
+from deploy.results import number_or_none
 from deploy.suites import generate_suite, is_suite
 from protocol.cli import EXIT_USAGE
 
@@ -62,14 +62,10 @@ class OracleRow:
 
 def _route_bound(scenario: Scenario) -> float | None:
     """The scenario's lower_bound_s as the world computes it: the longest robot's shortest route / top speed."""
-    layout = Layout.from_scenario(scenario)
-    bounds = []
-    for r in scenario.robots:
-        try:
-            bounds.append(shortest_route_length(layout, r.start, r.goal, r.radius_m) / r.max_speed_mps)
-        except NoRouteError:
-            return None
-    return max(bounds) if bounds else None
+    lengths = route_lengths(scenario)
+    if not lengths or None in lengths:
+        return None
+    return max(length / r.max_speed_mps for length, r in zip(lengths, scenario.robots, strict=True))
 
 
 def oracle_row(scenario: Scenario, cell_m: float = CELL_M) -> OracleRow:
@@ -124,20 +120,14 @@ def write_rows(rows: Iterable[OracleRow], path: Path) -> None:
 
 def read_oracle(path: str | Path) -> dict[str, OracleRow]:
     """An oracle.csv as {scenario: row}."""
-    def num(v: str) -> float | None:
-        try:
-            x = float(v)
-        except (TypeError, ValueError):
-            return None
-        return x if math.isfinite(x) else None
-
     out = {}
     with open(path, newline="") as f:
         for r in csv.DictReader(f):
             out[r["scenario"]] = OracleRow(
-                scenario=r["scenario"], way=r["way"].strip().lower() == "true", oracle_time_s=num(r["oracle_time_s"]),
-                lower_bound_s=num(r["lower_bound_s"]), reason=r["reason"], trapped_at_s=num(r["trapped_at_s"]),
-                cell_m=num(r["cell_m"]) or CELL_M, compute_s=num(r["compute_s"]) or 0.0)
+                scenario=r["scenario"], way=r["way"].strip().lower() == "true",
+                oracle_time_s=number_or_none(r["oracle_time_s"]), lower_bound_s=number_or_none(r["lower_bound_s"]),
+                reason=r["reason"], trapped_at_s=number_or_none(r["trapped_at_s"]),
+                cell_m=number_or_none(r["cell_m"]) or CELL_M, compute_s=number_or_none(r["compute_s"]) or 0.0)
     return out
 
 

@@ -94,7 +94,7 @@ class Run:
         return None if self.latency_ms is None else (self.latency_ms, self.loss or 0.0)
 
 
-def _num(v: Any) -> float | None:
+def number_or_none(v: Any) -> float | None:
     if v is None or v == "":
         return None
     try:
@@ -110,9 +110,9 @@ def to_runs(rows: Iterable[dict[str, Any]]) -> list[Run]:
     for r in rows:
         link_used = str(r.get("link_used", "")).lower() in ("true", "1")
         out.append(Run(variant=str(r["variant"]), scenario=str(r.get("scenario", "")), seed=int(float(r.get("seed") or 0)),
-                       latency_ms=_num(r.get("latency_ms")) if link_used else None,
-                       loss=_num(r.get("loss")) if link_used else None, outcome=str(r.get("outcome") or "failed"),
-                       time_ratio=_num(r.get("time_ratio")), min_clearance_m=_num(r.get("min_clearance_m"))))
+                       latency_ms=number_or_none(r.get("latency_ms")) if link_used else None,
+                       loss=number_or_none(r.get("loss")) if link_used else None, outcome=str(r.get("outcome") or "failed"),
+                       time_ratio=number_or_none(r.get("time_ratio")), min_clearance_m=number_or_none(r.get("min_clearance_m"))))
     return out
 
 

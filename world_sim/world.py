@@ -20,7 +20,7 @@ import numpy as np
 
 from cell.geometry import point_segment_distances, unicycle_step
 from cell.motion import obstacle_state
-from cell.routing import Layout, NoRouteError, shortest_route_length
+from cell.routing import route_lengths
 from cell.scenario import Scenario
 from world_sim.kinematics import clip_command
 from world_sim.recorder import TrajectoryRecorder
@@ -324,13 +324,9 @@ class World:
         return list(self._events)
 
     def _route_lengths(self) -> list[float | None]:
-        """Shortest collision-free route [m] of each robot through the layout (None: there is
-        none); the straight line on a floor without walls. Computed once."""
+        """Shortest collision-free route [m] of each robot (``cell.routing.route_lengths``), computed once."""
         if self._routes_m is None:
-            s = self.scenario
-            layout = Layout.from_scenario(s) if s.walls or s.machines else None
-            self._routes_m = [math.dist(r.start, r.goal) if layout is None
-                              else _or_none(layout, r.start, r.goal, r.radius_m) for r in self._robots]
+            self._routes_m = route_lengths(self.scenario)
         return self._routes_m
 
     def summary(self) -> dict:
@@ -366,10 +362,3 @@ class World:
         else:
             outcome = "timeout"
         return {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
-
-
-def _or_none(layout: Layout, start: tuple[float, float], goal: tuple[float, float], radius_m: float) -> float | None:
-    try:
-        return shortest_route_length(layout, start, goal, radius_m)
-    except NoRouteError:
-        return None
