@@ -152,7 +152,7 @@ def oracle_table(runs: Sequence[Run], oracle: dict[str, OracleRow]) -> list[str]
                     if r.outcome == "reached" and r.time_ratio is not None
                     and oracle[r.scenario].oracle_time_ratio is not None]
             mine = mean_or_none([a for a, _ in both])
-            best = mean_or_none([b for _, b in both if b is not None])
+            best = mean_or_none([b for _, b in both])
             lat, loss = (NO_LINK, "-") if link is None else (f"{link[0]:g}", f"{link[1]:g}")
             lines.append(f"| {v} | {lat} | {loss} | {len(rs)} | {len(hit)} | {avoidable} | {len(hit) - avoidable} | "
                          f"{_f(mine, '.3f')} | {_f(best, '.3f')} |")

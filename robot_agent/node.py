@@ -154,7 +154,6 @@ class AgentNode:
         self._expected_subgoals: dict[int, int] = {}  # tick -> subgoals the workcell sent us then
         self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
-        self._steered_at: tuple[float, float] | None = None  # the point a held plan steered at this tick
         self._route: RouteFollower | None = None
         self._held_counted = False
         self._last_state_wall = 0.0  # [s] clock time of the last state (set by start)
@@ -316,18 +315,16 @@ class AgentNode:
         subgoal = self._held if running else None
         ranges = np.asarray(self._scan.ranges, dtype=float)
         if running:
-            v, omega, pattern = self._steer(state, ranges, subgoal, t)
+            v, omega, pattern, target = self._steer(state, ranges, subgoal, t)
             v, omega = self._guard(state, ranges, v, omega, t)
         else:
-            v, omega, pattern = 0.0, 0.0, None
+            v, omega, pattern, target = 0.0, 0.0, None, None
         if subgoal is not None:
             self.counters.subgoals_applied_ticks += 1
             if not self._held_counted:
                 self.counters.subgoals_applied += 1
                 self._held_counted = True
-        sg_point = None
-        if subgoal is not None:
-            sg_point = self._steered_at if subgoal.has_plan and self._steered_at is not None else (subgoal.x, subgoal.y)
+        sg_point = target if subgoal is not None else None  # the subgoal, or the point a held plan steered at
         mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
         report = RobotReport(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
@@ -356,8 +353,9 @@ class AgentNode:
             self._held = None
 
     def _steer(self, state: RobotState, ranges: np.ndarray, subgoal: Subgoal | None,
-               t: float) -> tuple[float, float, int | None]:
-        """The planner's command toward the subgoal, else along the held route, else to the goal."""
+               t: float) -> tuple[float, float, int | None, tuple[float, float]]:
+        """The planner's command toward the subgoal (or along its plan), else along the held
+        route, else to the goal; and the point it steered at."""
         robot = self.config.robot
         goal_distance = math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y)
         cap = None
@@ -365,7 +363,6 @@ class AgentNode:
             assert subgoal.plan_t0 is not None and subgoal.plan_dt is not None
             target, cap = follow_plan(subgoal.plan_t0, subgoal.plan_dt, subgoal.plan_xy, subgoal.plan_v, t,
                                       state.x, state.y, robot.max_speed_mps)
-            self._steered_at = target
         elif subgoal is not None:
             target, cap = (subgoal.x, subgoal.y), subgoal.advised_speed
         elif self._route is not None and t >= self._route.valid_from_s:
@@ -382,7 +379,7 @@ class AgentNode:
             ranges, (state.x, state.y, state.theta), target,
             robot.max_speed_mps, robot.max_turn_rate_radps, speed_cap_mps=cap, goal_distance_m=goal_distance,
         )
-        return float(out.v_mps), float(out.omega_radps), out.pattern
+        return float(out.v_mps), float(out.omega_radps), out.pattern, (float(target[0]), float(target[1]))
 
     def _guard(self, state: RobotState, ranges: np.ndarray, v: float, omega: float, t: float) -> tuple[float, float]:
         """The planner's command through the collision monitor (when on), counting what it did."""

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from shapely.geometry import Polygon
 
 from cell.polyline import cumulative_length, point_at, project
 from cell.routing import Layout, NoRouteError, PlannedRoute, plan_route
@@ -218,6 +219,4 @@ def parking_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | No
         spots.append(tuple((x + r * math.cos(a), y + r * math.sin(a)) for a in np.arange(8) * math.pi / 4 + math.pi / 8))
     if not spots:
         return None
-    walls = [tuple(w.coords) for w in layout.walls]
-    machines = [tuple(m.exterior.coords)[:-1] for m in layout.machines]
-    return Layout.from_geometry(walls, [*machines, *spots])
+    return Layout(layout.walls, (*layout.machines, *(Polygon(p) for p in spots)))

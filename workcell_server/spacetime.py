@@ -175,8 +175,7 @@ class SpacetimePlanner:
         path = _Path.of(pts)
         s0 = project(path.pts, path.cum, (x, y))
         near, _ = path.at(np.array(s0))
-        if math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
-            assert self.routes is not None
+        if self.routes is not None and math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
             try:
                 return _Path.of(self.routes.route_from((x, y), robot.goal, robot.radius_m).waypoints)
             except NoRouteError:
