@@ -1,13 +1,19 @@
-"""Fail safe: a workcell that dies leaves the robots on their onboard planners; a new one rejoins."""
+"""Fail safe: a workcell that dies leaves the robots on their onboard planners and a new one
+rejoins; a `kill -9` of each process, in lockstep and in real time, ends as documented with the
+trajectory kept; a frozen agent is stopped by the world."""
 
 from __future__ import annotations
 
 import json
 import signal
+import time
+
+import pytest
 
 from cell.scenario import load_scenario
 from deploy.children import RunSpec, child_plan
 from protocol import keys
+from protocol.cli import EXIT_FAILED
 from protocol.codec import decode
 from protocol.local import LocalBus
 from protocol.messages import Subgoal
@@ -38,77 +44,7 @@ def test_in_process_the_run_goes_on_without_the_workcell_and_a_new_one_rejoins()
     assert again.node.ticks > 100 and ah.node.counters.subgoals_applied > applied  # it advises again
 
 
-def test_kill_9_of_the_workcell_process_does_not_end_the_run(procs, hub, tmp_path) -> None:
-    subgoals = hub.queue(keys.robot_key("cell1", "amr1", "subgoal"))
-    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
-    world = procs.start("-m", "world_sim", "table1", "--speed", "4", *common)
-    procs.start("-m", "robot_agent", "table1", *common)
-    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
-    wait_for(subgoals, lambda item: isinstance(decode(item[1]), Subgoal), timeout=60)  # advising now
-    wc.send_signal(signal.SIGKILL)
-    world.communicate(timeout=90)
-    assert world.returncode in (0, 3, 4)  # an outcome, not a failure
-    stats = json.loads((tmp_path / "world.json").read_text())
-    assert stats["failure"] is None and stats["workcell_degraded"][0]["why"] == "went away"
-
-
-def test_kill_9_of_the_world_leaves_the_trajectory_so_far(procs, hub, tmp_path) -> None:
-    ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    world = procs.start("-m", "world_sim", "table1", "--no-workcell", "--mode", "realtime", "--speed", "2",
-                        "--connect", hub.endpoint, "--out", str(tmp_path))
-    procs.start("-m", "robot_agent", "table1", "--connect", hub.endpoint, "--mode", "realtime")
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
-    world.send_signal(signal.SIGKILL)
-    world.communicate(timeout=10)
-    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert lines[0].startswith("tick,t,kind,id") and len(lines) > 20 * 5  # robot + 4 obstacles per tick
-    last = int(lines[-1].split(",")[0])
-    assert last >= 19  # every tick up to the kill (rows are line-buffered)
-
-
-def test_when_the_world_dies_the_others_exit_within_2_s(procs, hub, tmp_path) -> None:
-    import time
-
-    ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint, "--mode", "realtime"]
-    world = procs.start("-m", "world_sim", "table1", "--speed", "2", *common)
-    agent = procs.start("-m", "robot_agent", "table1", *common)
-    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 10, timeout=60)
-    world.send_signal(signal.SIGKILL)
-    t0 = time.monotonic()
-    for p in (agent, wc):
-        p.communicate(timeout=10)
-        assert p.returncode == 0
-    assert time.monotonic() - t0 < 2.0
-
-
-def test_kill_9_of_the_agent_ends_the_run_as_a_failure_with_the_trajectory_so_far(procs, hub, tmp_path) -> None:
-    import time
-
-    from protocol.cli import EXIT_FAILED
-
-    ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint, "--out", str(tmp_path)]
-    world = procs.start("-m", "world_sim", "table1", *common)
-    agent = procs.start("-m", "robot_agent", "table1", *common)
-    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
-    agent.send_signal(signal.SIGKILL)
-    world.communicate(timeout=20)
-    t0 = time.monotonic()
-    wc.communicate(timeout=10)
-    assert time.monotonic() - t0 < 2.0 and wc.returncode == 0  # the workcell follows the world out
-    assert world.returncode == EXIT_FAILED  # the robot cannot go on without its onboard computer
-    stats = json.loads((tmp_path / "world.json").read_text())
-    assert stats["failure"].startswith("agent amr1 went away at t=")
-    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert int(lines[-1].split(",")[0]) >= 30  # every tick up to the kill
-
-
 def test_an_agent_frozen_5_s_in_real_time_is_stopped_by_the_world_and_drives_on_after(procs, hub, tmp_path) -> None:
-    import time
-
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
     common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
     world = procs.start("-m", "world_sim", "corridor_door", "--no-workcell", "--speed", "3", *common)  # nothing moves
@@ -123,60 +59,70 @@ def test_an_agent_frozen_5_s_in_real_time_is_stopped_by_the_world_and_drives_on_
     assert stats["failure"] is None and stats["command_timeouts"] >= 1
     rows = [ln.split(",") for ln in (tmp_path / "trajectory.csv").read_text().splitlines()[1:]]
     robot = [(float(r[1]), float(r[7])) for r in rows if r[2] == "robot"]
-    # stopped within the 0.3 s timeout (+ a tick) for most of the 2 s, and moving again after
+    # stopped within the 0.3 s timeout (+ a tick) for most of the 5 s, and moving again after
     k = next(i for i, (t, v) in enumerate(robot) if t > 2.0 and v == 0.0)  # the world stopped it
     end = next(i for i in range(k, len(robot)) if robot[i][1] > 0.0)  # the agent is back
     assert robot[end][0] - robot[k][0] >= 12.0  # held still for most of the 5 s (15 s of sim time at --speed 3)
     assert any(v > 0.1 for _, v in robot[end:])  # and it drives on to the goal
 
 
-def test_kill_9_of_the_workcell_in_lockstep_leaves_it_out_and_the_run_goes_on(procs, hub, tmp_path) -> None:
-    ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint, "--out", str(tmp_path)]
-    world = procs.start("-m", "world_sim", "table1", *common)
-    procs.start("-m", "robot_agent", "table1", *common)
-    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
-    wc.send_signal(signal.SIGKILL)
-    world.communicate(timeout=90)
-    assert world.returncode in (0, 3, 4)  # an outcome, not a failure: the robot on its onboard planner
+KILL_TICK = 20  # the kill -9 comes once the world has sent this tick
+MODES = ["lockstep", "realtime"]
+
+
+def _start_cell(procs, hub, mode: str, out) -> dict:
+    """table1's three processes over the hub, every one writing into ``out`` (real time at --speed 4)."""
+    common = ["--connect", hub.endpoint, "--mode", mode, "--out", str(out)]
+    speed = ["--speed", "4"] if mode == "realtime" else []
+    return {"world": procs.start("-m", "world_sim", "table1", *speed, *common),
+            "agent": procs.start("-m", "robot_agent", "table1", *common),
+            "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
+
+
+def _last_tick(out) -> int:
+    lines = (out / "trajectory.csv").read_text().splitlines()
+    assert lines[0].startswith("tick,t,kind,id") and len(lines) > KILL_TICK * 5  # robot + 4 obstacles per tick
+    return int(lines[-1].split(",")[0])
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_kill_9_of_the_workcell_does_not_end_the_run(procs, hub, tmp_path, mode) -> None:
+    subgoals = hub.queue(keys.robot_key("cell1", "amr1", "subgoal"))
+    p = _start_cell(procs, hub, mode, tmp_path)
+    wait_for(subgoals, lambda item: isinstance(decode(item[1]), Subgoal), timeout=60)  # advising now
+    p["workcell"].send_signal(signal.SIGKILL)
+    p["world"].communicate(timeout=90)
+    assert p["world"].returncode in (0, 3, 4)  # an outcome, not a failure: the robot on its onboard planner
     stats = json.loads((tmp_path / "world.json").read_text())
     assert stats["failure"] is None and stats["workcell_degraded"][0]["why"] == "went away"
-    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert int(lines[-1].split(",")[0]) == stats["ticks"]
+    assert _last_tick(tmp_path) == stats["ticks"]  # the whole run is there
 
 
-def test_kill_9_of_the_world_in_lockstep_keeps_the_trajectory_and_the_others_exit(procs, hub, tmp_path) -> None:
-    import time
-
+@pytest.mark.parametrize("mode", MODES)
+def test_kill_9_of_the_world_keeps_the_trajectory_and_the_others_exit_within_2_s(procs, hub, tmp_path, mode) -> None:
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint]
-    world = procs.start("-m", "world_sim", "table1", *common, "--out", str(tmp_path))
-    agent = procs.start("-m", "robot_agent", "table1", *common)
-    wc = procs.start("-m", "workcell_server", "--cell-file", "table1", *common)
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
-    world.send_signal(signal.SIGKILL)
+    p = _start_cell(procs, hub, mode, tmp_path)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= KILL_TICK, timeout=60)
+    p["world"].send_signal(signal.SIGKILL)
     t0 = time.monotonic()
-    for p in (agent, wc):
-        p.communicate(timeout=10)
-        assert p.returncode == 0
+    for name in ("agent", "workcell"):
+        p[name].communicate(timeout=10)
+        assert p[name].returncode == 0
     assert time.monotonic() - t0 < 2.0
-    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert int(lines[-1].split(",")[0]) >= 29  # every tick up to the kill
+    assert _last_tick(tmp_path) >= KILL_TICK - 1  # every tick up to the kill (rows are line-buffered)
 
 
-def test_kill_9_of_the_agent_in_real_time_ends_the_run_as_a_failure_naming_it(procs, hub, tmp_path) -> None:
-    from protocol.cli import EXIT_FAILED
-
+@pytest.mark.parametrize("mode", MODES)
+def test_kill_9_of_the_agent_ends_the_run_as_a_failure_naming_it(procs, hub, tmp_path, mode) -> None:
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
-    world = procs.start("-m", "world_sim", "table1", "--no-workcell", "--speed", "2", *common)
-    agent = procs.start("-m", "robot_agent", "table1", *common)
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
-    agent.send_signal(signal.SIGKILL)
-    world.communicate(timeout=20)
-    assert world.returncode == EXIT_FAILED
+    p = _start_cell(procs, hub, mode, tmp_path)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= KILL_TICK, timeout=60)
+    p["agent"].send_signal(signal.SIGKILL)
+    p["world"].communicate(timeout=20)
+    t0 = time.monotonic()
+    p["workcell"].communicate(timeout=10)
+    assert time.monotonic() - t0 < 2.0 and p["workcell"].returncode == 0  # the workcell follows the world out
+    assert p["world"].returncode == EXIT_FAILED  # the robot cannot go on without its onboard computer
     stats = json.loads((tmp_path / "world.json").read_text())
     assert stats["failure"].startswith("agent amr1 went away at t=")
-    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert int(lines[-1].split(",")[0]) >= 20
+    assert _last_tick(tmp_path) >= KILL_TICK  # every tick up to the kill

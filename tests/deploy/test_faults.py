@@ -17,66 +17,51 @@ from tests.support import wait_for
 FREEZE_S = 5.0  # [s] the fault: how long the process is stopped
 
 
-def _run(procs, hub, out, freeze: str | None) -> tuple[int, dict, bytes]:
+def _run(procs, hub, out, freeze: str | None, mode: str = "lockstep") -> tuple[dict[str, int], dict, bytes]:
+    """table1's three processes (real time at --speed 2), with a 5 s SIGSTOP of ``freeze`` once
+    the world has sent tick 30 (lockstep) or 20 (real time); the exit codes, world.json and the
+    trajectory."""
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint, "--out", str(out)]
-    p = {"world": procs.start("-m", "world_sim", "table1", *common),
+    common = ["--connect", hub.endpoint, "--mode", mode, "--out", str(out)]
+    speed = ["--speed", "2"] if mode == "realtime" else []
+    p = {"world": procs.start("-m", "world_sim", "table1", *speed, *common),
          "agent": procs.start("-m", "robot_agent", "table1", *common),
          "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
     if freeze is not None:
-        wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
+        at = 30 if mode == "lockstep" else 20
+        wait_for(ticks, lambda item: decode(item[1]).tick >= at, timeout=60)
         p[freeze].send_signal(signal.SIGSTOP)
         time.sleep(FREEZE_S)  # the fault itself lasts this long
         p[freeze].send_signal(signal.SIGCONT)
-    p["world"].communicate(timeout=90)
+    p["world"].communicate(timeout=90 if mode == "lockstep" else 120)
     for name in ("agent", "workcell"):
         p[name].communicate(timeout=20)
     stats = json.loads((out / "world.json").read_text())
-    return p["world"].returncode, stats, (out / "trajectory.csv").read_bytes()
-
-
+    return {k: v.returncode for k, v in p.items()}, stats, (out / "trajectory.csv").read_bytes()
 
 
 @pytest.mark.parametrize("frozen", ["agent", "world"])
 def test_a_frozen_agent_or_world_changes_nothing_in_lockstep(procs, hub, tmp_path, frozen) -> None:
-    code, _, base = _run(procs, hub, tmp_path / "clean", None)
-    code_f, stats, traj = _run(procs, hub, tmp_path / "frozen", frozen)
-    assert code == code_f == 0 and stats["failure"] is None
+    codes, _, base = _run(procs, hub, tmp_path / "clean", None)
+    codes_f, stats, traj = _run(procs, hub, tmp_path / "frozen", frozen)
+    assert codes["world"] == codes_f["world"] == 0 and stats["failure"] is None
     assert traj == base  # lockstep: the same trajectory, byte for byte, however long the pause
 
 
 def test_a_frozen_workcell_is_left_out_and_rejoins(procs, hub, tmp_path) -> None:
-    code, stats, traj = _run(procs, hub, tmp_path / "frozen", "workcell")
-    assert code in (0, 3, 4) and stats["failure"] is None
+    codes, stats, traj = _run(procs, hub, tmp_path / "frozen", "workcell")
+    assert codes["world"] in (0, 3, 4) and stats["failure"] is None
     (interval,) = stats["workcell_degraded"]  # (the run ends before it wakes; rejoining: test_fail_safe)
     assert interval["why"].startswith("silent for") and interval["t_start_s"] == pytest.approx(3.0, abs=0.2)
     assert traj.count(b"\n") > 200  # the whole run is there
 
 
-def _run_realtime(procs, hub, out, freeze: str, scenario: str = "table1") -> tuple[dict[str, int], dict]:
-    """A real-time run at --speed 2 with a 5 s SIGSTOP of one process from world tick 20."""
-    ticks = hub.queue(keys.sim_key("cell1", "tick"))
-    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(out)]
-    p = {"world": procs.start("-m", "world_sim", scenario, "--speed", "2", *common),
-         "agent": procs.start("-m", "robot_agent", scenario, *common),
-         "workcell": procs.start("-m", "workcell_server", "--cell-file", scenario, *common)}
-    wait_for(ticks, lambda item: decode(item[1]).tick >= 20, timeout=60)
-    p[freeze].send_signal(signal.SIGSTOP)
-    time.sleep(FREEZE_S)
-    p[freeze].send_signal(signal.SIGCONT)
-    p["world"].communicate(timeout=120)
-    for name in ("agent", "workcell"):
-        p[name].communicate(timeout=20)
-    return {k: v.returncode for k, v in p.items()}, json.loads((out / "world.json").read_text())
-
-
 @pytest.mark.parametrize("frozen", ["world", "workcell"])
 def test_a_5_s_freeze_in_real_time_ends_in_an_outcome_not_a_hang(procs, hub, tmp_path, frozen) -> None:
-    codes, stats = _run_realtime(procs, hub, tmp_path, frozen)
+    codes, stats, traj = _run(procs, hub, tmp_path, frozen, mode="realtime")
     assert stats["failure"] is None and codes["world"] in (0, 3, 4)  # an outcome, no failure
     assert codes["agent"] == codes["workcell"] == 0  # the others end cleanly with the world
-    lines = (tmp_path / "trajectory.csv").read_text().splitlines()
-    assert int(lines[-1].split(",")[0]) == stats["ticks"]  # the whole run is there
+    assert int(traj.splitlines()[-1].split(b",")[0]) == stats["ticks"]  # the whole run is there
     if frozen == "workcell":  # left out while frozen, the robot on its own planner, then back
         (interval,) = stats["workcell_degraded"]
         assert interval["why"].startswith("silent for") and interval["t_end_s"] is not None
