@@ -23,7 +23,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import zenoh
 
@@ -58,9 +58,13 @@ class TransportCounters:
     received: int  # samples handed to the host
     published: int  # messages the node published (heartbeats included)
     bad_messages: int  # samples that did not decode
+    decode_s: float = 0.0  # [s] of wall time decoding samples
+    busy_s: float = 0.0  # [s] of wall time in the node's callbacks, encoding and publishing included
 
-    def as_dict(self) -> dict[str, int]:
-        return {"received": self.received, "published": self.published, "bad_messages": self.bad_messages}
+    def as_dict(self) -> dict[str, Any]:
+        """The counts, and where the host's time went (milliseconds: not part of any deterministic output)."""
+        return {"received": self.received, "published": self.published, "bad_messages": self.bad_messages,
+                "decode_ms": round(1e3 * self.decode_s, 3), "busy_ms": round(1e3 * self.busy_s, 3)}
 
 
 class BadMessageCounter:
@@ -98,6 +102,8 @@ class NodeHost:
         self.bad = BadMessageCounter()
         self.received = 0
         self.published = 0
+        self.decode_s = 0.0
+        self.busy_s = 0.0
         self.error: BaseException | None = None
         self._beats = 0
         self._next_beat = clock()
@@ -109,7 +115,7 @@ class NodeHost:
         return self.error is not None or self.node.done
 
     def counters(self) -> TransportCounters:
-        return TransportCounters(self.received, self.published, self.bad.count)
+        return TransportCounters(self.received, self.published, self.bad.count, self.decode_s, self.busy_s)
 
     def _send(self, outputs: Outputs) -> None:
         for key, msg in outputs:
@@ -120,11 +126,13 @@ class NodeHost:
         with self.lock:
             if self.finished:
                 return
+            t0 = time.perf_counter()
             try:
                 self._send(fn(self.clock()))
             except Exception as exc:  # a bug in the node: stop the process, don't hang it
                 log.exception("node failed")
                 self.error = exc
+            self.busy_s += time.perf_counter() - t0
             if self.finished:
                 self.wake.set()
 
@@ -134,11 +142,14 @@ class NodeHost:
     def sample(self, key: str, payload: bytes) -> None:
         """A sample arrived on one of the node's patterns."""
         self.received += 1
+        t0 = time.perf_counter()
         try:
             msg = decode(payload)
         except ProtocolError as err:
             self.bad.record(key, err)
             return
+        finally:
+            self.decode_s += time.perf_counter() - t0
         self._run(lambda now: self.node.on_message(key, msg, now))
 
     def alive(self, key: str, present: bool) -> None:
