@@ -1,9 +1,10 @@
 """The simulated world as a bus node: publishes every robot's state and sonar scan, every moving
 obstacle's track and then the Tick; steps when it has what the mode requires.
 
-Lockstep: tick k+1 is simulated only after the command of every robot for tick k and (unless
-there is no workcell) the workcell's TickDone k, so the same scenario, seed and flags give the same
-trajectory. The world starts once the liveliness token of every expected process is up, and stops
+Lockstep: tick k+1 is simulated once the command of every robot for tick k is here and (unless
+there is no workcell) the workcell's TickDone k-1, so the same scenario, seed and flags give the same
+trajectory. The workcell's decision of tick k runs while the world steps: its advice is first used
+by the agents at tick k+1, and they wait for TickDone k themselves, so the world does not need to. The world starts once the liveliness token of every expected process is up, and stops
 with an error if one of them goes away mid-run. Real time: it steps every dt/speed seconds of wall
 time; a robot whose command for the last tick is missing keeps its previous one (counted late).
 
@@ -83,7 +84,7 @@ class WorldNode:
         self._workcell_live = config.workcell  # False while the workcell is gone or frozen
         self._last_done_wall: float | None = None  # real time: clock time of the newest TickDone
         self._workcell_since = 0  # first tick whose TickDone is expected (after a rejoin: the next one)
-        self._waiting_since: float | None = None  # clock time the world began to wait on the workcell alone
+        self._waiting_since: float | None = None  # clock time since the workcell's TickDone of the last tick is due
         self.workcell_degraded: list[dict[str, Any]] = []  # intervals it was left out
         self.late_commands = 0
         self.refused = 0  # messages refused as impossible (a TickDone from the future)
@@ -118,7 +119,7 @@ class WorldNode:
             return []
         if who == keys.WORKCELL:  # the robots go on with their onboard planners
             self._workcell_lost("went away")
-            return self._try_step_lockstep(now) if self.config.mode == "lockstep" else []
+            return self._resume_without_workcell(now) if self.config.mode == "lockstep" else []
         self._fail(f"{role} {node_id} went away at t={self.world.t:.1f} s")
         return []
 
@@ -152,7 +153,7 @@ class WorldNode:
                 return self._step_realtime(now)
         elif self._waiting_since is not None and now - self._waiting_since > self.config.workcell_timeout_s:
             self._workcell_lost(f"silent for {now - self._waiting_since:.1f} s")
-            return self._try_step_lockstep(now)
+            return self._resume_without_workcell(now)
         elif now - self._last_progress > self.config.stall_timeout_s:
             self._fail(f"lockstep stalled at tick {self.world.tick}: waiting for {', '.join(self._waiting_for())}")
         return []
@@ -164,8 +165,17 @@ class WorldNode:
 
     # -- logic ------------------------------------------------------------------------------
     def _needs_workcell(self, k: int) -> bool:
-        """Lockstep waits for the workcell's TickDone k."""
+        """Lockstep still lacks the workcell's TickDone k (the agents wait for it before tick k+1)."""
         return self._workcell_live and k >= self._workcell_since and self._workcell_done < k
+
+    def _resume_without_workcell(self, now: float) -> list[tuple[str, Message]]:
+        """Lockstep, the workcell just left out: the agents may be waiting for its TickDone of the
+        last tick, so the Tick is sent again saying there is no workcell, and the world steps if it can."""
+        if not self.started or self.done:
+            return []
+        w = self.world
+        resent = [(self._k_tick, self._tick_message(w.t, w.tick, self._wall(), final=False))]
+        return resent + self._try_step_lockstep(now)
 
     def _workcell_lost(self, why: str) -> None:
         if not self._workcell_live:
@@ -194,7 +204,7 @@ class WorldNode:
     def _waiting_for(self) -> list[str]:
         k = self.world.tick
         out = [f"command of {r}" for r in self.robot_ids if self._commands.get(r) is None or self._commands[r].tick != k]
-        if self._needs_workcell(k):
+        if self._needs_workcell(k - 1):
             out.append("workcell TickDone")
         return out
 
@@ -226,15 +236,17 @@ class WorldNode:
             out.append((self._k_sonar[rid], SonarScan(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
                 ranges=tuple(float(r) for r in w.sonar(rid)))))
-        out.append((self._k_tick, Tick(
-            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k, dt_s=self.scenario.dt_s,
-            mode=self.config.mode, robots=self.robot_ids, obstacles=self.obstacle_ids,
-            workcell=self._workcell_live, workcell_since=self._workcell_since, final=final)))
+        out.append((self._k_tick, self._tick_message(t, k, wall, final)))
         for o in w.obstacle_states():
             out.append((self._k_track[o.id], ObstacleTrack(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, obstacle_id=o.id, tick=k,
                 x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius=o.radius)))
         return out
+
+    def _tick_message(self, t: float, k: int, wall: float, final: bool) -> Tick:
+        return Tick(sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k, dt_s=self.scenario.dt_s,
+                    mode=self.config.mode, robots=self.robot_ids, obstacles=self.obstacle_ids,
+                    workcell=self._workcell_live, workcell_since=self._workcell_since, final=final)
 
     def _apply(self, k: int, now: float) -> list[tuple[str, Message]]:
         commands: dict[str, Command] = {}
@@ -263,15 +275,17 @@ class WorldNode:
         if not self.started or self.done:
             return []
         k = self.world.tick
-        if any(self._commands.get(r) is None or self._commands[r].tick != k for r in self.robot_ids):
-            self._waiting_since = None
-            return []
-        if self._needs_workcell(k):
+        if self._needs_workcell(k - 1):  # the agents cannot have acted on tick k without it
             self._waiting_since = self._waiting_since if self._waiting_since is not None else now
             return []
         self._waiting_since = None
+        if any(self._commands.get(r) is None or self._commands[r].tick != k for r in self.robot_ids):
+            return []
         self._last_progress = now
-        return self._apply(k, now)
+        out = self._apply(k, now)
+        if self._needs_workcell(k):  # its decision of tick k runs now: due before tick k+1 can be
+            self._waiting_since = now
+        return out
 
     def _step_realtime(self, now: float) -> list[tuple[str, Message]]:
         assert self._next_step_wall is not None

@@ -34,17 +34,20 @@ def test_waits_for_every_process_then_sends_frame_in_order() -> None:
     assert tick.tick == 0 and tick.robots == ("amr1",) and tick.workcell
 
 
-def test_steps_only_with_command_and_tick_done() -> None:
+def test_steps_on_the_command_and_the_tick_done_of_the_tick_before() -> None:
     n = make()
     n.start(0.0)
     n.on_alive("agent", "amr1", True, 0.0)
     n.on_alive("workcell", "workcell", True, 0.0)
-    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0) == []
+    # tick 0: no TickDone is due yet (the workcell decides tick 0 while the world steps)
+    assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0)).tick == 1
+    # tick 1: the command alone is not enough, TickDone 0 is due (the agents wait for it too)
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 0.0) == []
     out = n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", tick=0), 0.0)
-    assert tick_of(out).tick == 1
+    assert tick_of(out).tick == 2
     # a command for a wrong tick is ignored
-    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0) == []
-    assert n.world.tick == 1
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 0.0) == []
+    assert n.world.tick == 2
 
 
 def test_no_workcell_steps_on_commands_alone() -> None:
@@ -69,8 +72,10 @@ def test_lockstep_stall_is_reported_with_what_is_missing() -> None:
     n.start(0.0)
     n.on_alive("agent", "amr1", True, 0.0)
     n.on_alive("workcell", "workcell", True, 0.0)
-    n.on_timer(100.0)
-    assert n.done and "command of amr1" in (n.failure or "") and "workcell TickDone" in (n.failure or "")
+    n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0)
+    n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", tick=0), 0.0)
+    n.on_timer(100.0)  # tick 1: nothing came
+    assert n.done and "command of amr1" in (n.failure or "") and "workcell TickDone" not in (n.failure or "")
 
 
 def test_run_ends_with_final_tick() -> None:
@@ -117,24 +122,29 @@ def _done(k: int) -> TickDone:
 
 def test_a_silent_workcell_is_left_out_and_rejoins_from_the_next_tick() -> None:
     n = _running()
-    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0) == []  # waits for TickDone 0
-    assert n.on_timer(2.5) == []  # 1.5 s: still waiting
-    out = n.on_timer(3.1)  # 2.1 s silent: left out, the world steps
-    assert tick_of(out).tick == 1 and not tick_of(out).workcell
-    assert n.workcell_degraded == [{"t_start_s": 0.0, "t_end_s": None, "why": "silent for 2.1 s"}]
+    assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)).tick == 1  # TickDone 0 now due
+    assert n.on_timer(2.5) == []  # 1.5 s: still waiting (the agent waits for it as well)
+    out = n.on_timer(3.1)  # 2.1 s silent: left out; tick 1 is sent again, saying so, for the waiting agents
+    assert tick_of(out).tick == 1 and not tick_of(out).workcell and n.world.tick == 1
+    assert n.workcell_degraded == [{"t_start_s": 0.1, "t_end_s": None, "why": "silent for 2.1 s"}]
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 3.15)  # the agent acts alone: the world steps
+    assert tick_of(out).tick == 2 and not tick_of(out).workcell
     n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 3.2)  # it answers again (late)
-    assert n.workcell_degraded[0]["t_end_s"] == 0.1
-    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 3.3)  # tick 1: not yet expected of it
-    t2 = tick_of(out)
-    assert t2.tick == 2 and t2.workcell and t2.workcell_since == 2
-    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(2), 3.4) == []  # tick 2: waits for it again
+    assert n.workcell_degraded[0]["t_end_s"] == 0.2
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(2), 3.3)  # tick 2: nothing due of it yet
+    t3 = tick_of(out)
+    assert t3.tick == 3 and t3.workcell and t3.workcell_since == 3
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(3), 3.4)  # tick 3 decided from tick 3 on
+    assert tick_of(out).tick == 4
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(4), 3.5) == []  # TickDone 3 due
 
 
 def test_a_workcell_that_goes_away_leaves_the_robots_to_themselves() -> None:
     n = _running()
     n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)
-    out = n.on_alive("workcell", "workcell", False, 1.1)
+    out = n.on_alive("workcell", "workcell", False, 1.1)  # tick 1 again, for agents waiting for TickDone 0
     assert not n.done and tick_of(out).tick == 1 and not tick_of(out).workcell
+    assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 1.15)).tick == 2
     assert n.workcell_degraded[0]["why"] == "went away"
     n.on_alive("agent", "amr1", False, 1.2)  # an agent going away still ends the run
     assert n.done and "agent amr1 went away" in (n.failure or "")
@@ -144,5 +154,6 @@ def test_a_tick_done_from_the_future_is_refused() -> None:
     n = _running()
     n.on_message(keys.sim_key(CELL, "tick_done"), _done(10**9), 1.0)  # would stop it ever waiting again
     assert n.refused == 1
-    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0) == []  # still waits for TickDone 0
-    assert tick_of(n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 1.1)).tick == 1
+    n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 1.0) == []  # still waits for TickDone 0
+    assert tick_of(n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 1.1)).tick == 2
