@@ -164,23 +164,25 @@ class SpacetimePlanner:
         fx[:] = x + (fx - x) * scale
         fy[:] = y + (fy - y) * scale
 
-    def _route(self, robot: RobotView, x: float, y: float) -> _Path:
-        """The path the candidates follow: the robot's route, or, when its avoidance has taken it
-        more than ``off_route_m`` off it, a route planned afresh from where it is (so a robot
-        beside a machine is not held to a line it cannot get back to); the straight line to the
-        goal without a layout."""
+    def _route(self, robot: RobotView, x: float, y: float) -> tuple[_Path, float]:
+        """The path the candidates follow and the robot's arc length along it: the robot's route,
+        or, when its avoidance has taken it more than ``off_route_m`` off it, a route planned
+        afresh from where it is (so a robot beside a machine is not held to a line it cannot get
+        back to); the straight line to the goal without a layout."""
         pts = self.routes.route_points(robot.id) if self.routes is not None else None
         if pts is None:
-            return _Path.of(np.array([[x, y], list(robot.goal)], dtype=np.float64))
+            path = _Path.of(np.array([[x, y], list(robot.goal)], dtype=np.float64))
+            return path, project(path.pts, path.cum, (x, y))
         path = _Path.of(pts)
         s0 = project(path.pts, path.cum, (x, y))
         near, _ = path.at(np.array(s0))
         if self.routes is not None and math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
             try:
-                return _Path.of(self.routes.route_from((x, y), robot.goal, robot.radius_m).waypoints)
+                fresh = _Path.of(self.routes.route_from((x, y), robot.goal, robot.radius_m).waypoints)
+                return fresh, project(fresh.pts, fresh.cum, (x, y))
             except NoRouteError:
                 pass
-        return path
+        return path, s0
 
     def _one(self, k: int, robot: RobotView, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
              sure: np.ndarray, t_eff: float) -> tuple[Decision, np.ndarray, np.ndarray]:
@@ -191,16 +193,21 @@ class SpacetimePlanner:
         others = np.array([j for j in range(len(pred.ids)) if j != me], dtype=int)
         c_now = self._indices(pred, me, others)
         mover_age = {pred.ids[j]: float(pred.age_s[j]) for j in others}
-        path = self._route(robot, x, y)
-        px, py, s_end = self._rollout(path, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
+        path, s0 = self._route(robot, x, y)
         near = self._within_reach(others, pred, fut_x, fut_y, x, y, robot)
-        contact, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
-        if contact[self._nominal] == NEVER_S:
+        # the nominal candidate alone first (the same numbers as its row among all of them): when
+        # it is clear, as on most ticks, the robot is left to its route without the full search
+        o, f = divmod(self._nominal, len(self.st.speed_fracs))
+        nx, ny, _ = self._rollout(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
+        n_contact, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0, risk=False)
+        if n_contact[0] == NEVER_S:
             self._side.pop(robot.id, None)
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
-                            subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), \
-                px[self._nominal], py[self._nominal]
+                            subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), nx[0], ny[0]
+        px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
+        contact, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y,
+                                                   self._nominal)
         cost = self._cost(path, robot, s_end, contact, depth, risk, v, self._side.get(robot.id, 0.0))  # when advising
         best = int(np.argmin(cost))
         frac = self.st.speed_fracs[best % len(self.st.speed_fracs)]
@@ -242,15 +249,18 @@ class SpacetimePlanner:
         f = st.speed_fracs.index(max(st.speed_fracs))
         return o * len(st.speed_fracs) + f
 
-    def _rollout(self, path: _Path, robot: RobotView, x: float, y: float, v: float
+    def _rollout(self, path: _Path, s0: float, robot: RobotView, x: float, y: float, v: float,
+                 offsets: Sequence[float] | None = None, fracs: Sequence[float] | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Candidate positions (K, N), K = offsets x speeds (offset-major), and each one's arc
-        length along the route at the horizon (K,)."""
+        """Candidate positions (K, N), K = offsets x speeds (offset-major; by default the
+        configured ones), and each one's arc length along the route at the horizon (K,), from arc
+        length ``s0``."""
         st, t = self.st, self._t
-        s0 = project(path.pts, path.cum, (x, y))
+        offsets = st.offsets_m if offsets is None else offsets
+        fracs = st.speed_fracs if fracs is None else fracs
         p0, n0 = path.at(np.array(s0))
         e0 = float(np.dot(np.array([x, y]) - p0, n0))  # signed lateral offset now
-        vt = np.array(st.speed_fracs) * robot.max_speed_mps  # (F,) target speeds
+        vt = np.array(fracs) * robot.max_speed_mps  # (F,) target speeds
         a = robot.max_accel_mps2 or math.inf
         speeds = vt[:, None] + (v - vt[:, None]) * np.clip(1.0 - a * t[None, :] / np.maximum(
             np.abs(v - vt[:, None]), 1e-9), 0.0, 1.0)  # (F, N) accel-limited
@@ -262,7 +272,7 @@ class SpacetimePlanner:
         # and the driving spent on it lost (1 - cos) / sin of forward progress per metre)
         slope = st.lateral_slope
         sin_max, cos_max = slope / math.hypot(1.0, slope), 1.0 / math.hypot(1.0, slope)
-        gap = np.array(st.offsets_m)[:, None, None] - e0  # (O, 1, 1) [m] lateral way to go
+        gap = np.array(offsets)[:, None, None] - e0  # (O, 1, 1) [m] lateral way to go
         driven = np.cumsum(ds, axis=1)[None, :, :]  # (1, F, N) [m]
         lateral = np.minimum(np.abs(gap), sin_max * driven)  # (O, F, N)
         e = e0 + np.sign(gap) * lateral
@@ -274,11 +284,12 @@ class SpacetimePlanner:
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
-                  x0: float, y0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+                  x0: float, y0: float, nominal: int, risk: bool = True
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first contact time [s] (inf: none), the time-weighted penetration
-        [m s] and the end-state risk in [0, 1] (see ``_terminal``); and who the nominal candidate
-        meets first. ``sure`` (A,): the agents whose futures are known (a route or a plan), the
-        others' margins grow with time."""
+        [m s] and the end-state risk in [0, 1] (see ``_terminal``; zeros unless ``risk``); and who
+        the candidate of row ``nominal`` meets first. ``sure`` (A,): the agents whose futures are
+        known (a route or a plan), the others' margins grow with time."""
         st, t = self.st, self._t
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration at each step
         who: str | None = None
@@ -290,7 +301,7 @@ class SpacetimePlanner:
             margin = st.margin_m + np.minimum(spread[None, None, :] * t[None, :, None], st.spread_max_m)
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
-            nom = gap[self._nominal] < 0.0
+            nom = gap[nominal] < 0.0
             if nom.any():
                 n_first = int(np.argmax(nom.any(axis=1)))
                 who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
@@ -303,7 +314,7 @@ class SpacetimePlanner:
             keep = max(min(radius_m + st.wall_margin_m, here - WALL_SLACK_M), radius_m)
             wall_pen = np.maximum(keep - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
-            if who is None and (wall_pen[self._nominal] > 0.0).any():
+            if who is None and (wall_pen[nominal] > 0.0).any():
                 who = "wall"
         # a contact is the end of the run: the candidate stays in it for the rest of the horizon
         # (and a wall is a line, so a candidate through it must not look free beyond it)
@@ -312,10 +323,10 @@ class SpacetimePlanner:
         first = np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
         weight = 1.0 - t / st.horizon_s + 0.05  # sooner counts more
         depth = (pen * weight[None, :]).sum(axis=1) * st.step_s
-        risk = np.zeros(px.shape[0])
-        if others.size and st.terminal_s > 0.0:
-            risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
-        return first, depth, risk, who
+        end_risk = np.zeros(px.shape[0])
+        if risk and others.size and st.terminal_s > 0.0:
+            end_risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
+        return first, depth, end_risk, who
 
     def _terminal(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> np.ndarray:

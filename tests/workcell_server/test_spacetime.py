@@ -67,7 +67,7 @@ def test_keeps_to_one_side_for_a_head_on_vehicle_and_sticks_to_it() -> None:
 
 def test_a_waiting_candidate_does_not_move_sideways() -> None:
     p = planner()
-    px, py, _ = p._rollout(p._route(robot(v=0.0), 0.0, 0.0), robot(v=0.0), 0.0, 0.0, 0.0)
+    px, py, _ = p._rollout(*p._route(robot(v=0.0), 0.0, 0.0), robot(v=0.0), 0.0, 0.0, 0.0)
     n_f = len(p.st.speed_fracs)
     wait = [k for k in range(px.shape[0]) if p.st.speed_fracs[k % n_f] == 0.0]
     assert np.allclose(px[wait], 0.0) and np.allclose(py[wait], 0.0)
@@ -94,9 +94,9 @@ def test_walls_count_as_contacts() -> None:
     (d,) = p.decide([robot()], [cart], 0.0)
     assert d.triggered and d.subgoal is not None
     assert abs(d.subgoal[1]) <= 0.55 - 0.25  # no pulling aside into a wall of the narrow aisle
-    px, py, _ = p._rollout(p._route(robot(), 0.0, 0.0), robot(), 0.0, 0.0, 0.4)
+    px, py, _ = p._rollout(*p._route(robot(), 0.0, 0.0), robot(), 0.0, 0.0, 0.4)
     contact, _, _, _ = p._contacts(px, py, p_pred(p), np.array([0]), *p_futures(p, cart), np.zeros(2, bool), 0.25,
-                                   0.0, 0.0)
+                                   0.0, 0.0, p._nominal)
     n_f = len(p.st.speed_fracs)
     wide = [k for k in range(px.shape[0]) if abs(p.st.offsets_m[k // n_f]) >= 0.5 and p.st.speed_fracs[k % n_f] > 0]
     assert np.all(np.isfinite(contact[wide]))  # every wide swerve touches a wall
