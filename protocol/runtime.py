@@ -4,7 +4,10 @@ A node has an ``identity`` (:class:`protocol.keys.Identity`), ``patterns()`` (th
 subscribes to), ``watch_liveliness`` (whether it wants the cell's liveliness events),
 ``start(now)``, ``on_message(key, msg, now)``, ``on_alive(role, node_id, present, now)``,
 ``on_timer(now)``, ``next_wakeup()`` and ``done``; each callback returns a list of
-``(key, message)`` to publish. The node never touches a bus itself.
+``(key, message)`` to publish. The node never touches a bus itself. A node that has an ``emit``
+attribute (None by default) is given one by its host: ``emit(outputs)`` publishes at once, in the
+middle of a callback, so that a message others wait for (the agent's report) leaves before the
+slow part of the callback; without a host the node returns everything as usual.
 
 :class:`NodeHost` is everything between a node and a bus, whichever bus: it decodes samples
 (counting bad ones), runs the node under one lock, encodes and publishes what it returns, runs
@@ -108,6 +111,8 @@ class NodeHost:
         self._beats = 0
         self._next_beat = clock()
         self._next_timer = clock()
+        if hasattr(node, "emit"):
+            node.emit = self._send  # called only inside a callback, under the lock
 
     @property
     def finished(self) -> bool:

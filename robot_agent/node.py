@@ -160,6 +160,8 @@ class AgentNode:
         self._stopped_by_watchdog = False
         self._monitor: CollisionMonitor | None = None  # built for the ring of the first scan
         self._scans: deque[tuple[float, np.ndarray, float, float]] = deque()  # (t_sim, ranges, x, y), oldest first
+        # set by the host (protocol.runtime): publishes at once, so the report leaves before the planner runs
+        self.emit: Callable[[list[tuple[str, Message]]], None] | None = None
 
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
@@ -313,6 +315,20 @@ class AgentNode:
         robot = self.config.robot
         running = state.status == "running"
         subgoal = self._held if running else None
+        mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
+        report = RobotReport(
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
+            robot_id=robot.id, tick=tick.tick, x=state.x, y=state.y, theta=state.theta,
+            v=state.v, omega=state.omega, goal=robot.goal, mode=mode,
+            max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
+            max_accel=robot.max_accel_mps2, radius=robot.radius_m,
+            route_version=self._route.version if self._route is not None else 0,
+        )
+        # the report first, and at once when the host can: the workcell plans on it while the planner runs
+        out: list[tuple[str, Message]] = [(self.k_report, report)]
+        if self.emit is not None:
+            self.emit(out)
+            out = []
         ranges = np.asarray(self._scan.ranges, dtype=float)
         if running:
             v, omega, pattern, target = self._steer(state, ranges, subgoal, t)
@@ -325,17 +341,7 @@ class AgentNode:
                 self.counters.subgoals_applied += 1
                 self._held_counted = True
         sg_point = target if subgoal is not None else None  # the subgoal, or the point a held plan steered at
-        mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
-        report = RobotReport(
-            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
-            robot_id=robot.id, tick=tick.tick, x=state.x, y=state.y, theta=state.theta,
-            v=state.v, omega=state.omega, goal=robot.goal, mode=mode,
-            max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
-            max_accel=robot.max_accel_mps2, radius=robot.radius_m,
-            route_version=self._route.version if self._route is not None else 0,
-        )
-        # the report first: it feeds the longer chain (agent -> workcell -> world)
-        return [(self.k_report, report), (self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern))]
+        return [*out, (self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern))]
 
     def _take_downlink(self, link_now: float, t: float) -> None:
         """Take what the modem delivers by now: the newest subgoal and the newest route version."""
