@@ -25,8 +25,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
@@ -34,6 +34,9 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
 from cell.scenario import Scenario
+
+if TYPE_CHECKING:  # networkx is imported where a graph is built: most processes never need it
+    import networkx as nx
 
 __all__ = [
     "DEFAULT_MARGIN_M",
@@ -161,6 +164,8 @@ def _build_visibility(layout: Layout, clearance_m: float) -> VisibilityGraph:
     i, j = i[useful], j[useful]
     ok = _clear(region, nodes[i], nodes[j])
     i, j = i[ok], j[ok]
+    import networkx as nx
+
     graph = nx.Graph()
     graph.add_nodes_from(range(len(nodes)))
     graph.add_weighted_edges_from(zip(i.tolist(), j.tolist(), np.hypot(*(nodes[j] - nodes[i]).T).tolist(),
@@ -203,6 +208,8 @@ def _search(layout: Layout, start: np.ndarray, goal: np.ndarray, clearance_m: fl
 
 
 def _graph_path(vis: VisibilityGraph, a: np.ndarray, b: np.ndarray) -> list[np.ndarray] | None:
+    import networkx as nx
+
     graph = vis.graph.copy()
     coords = {k: vis.nodes[k] for k in range(len(vis.nodes))} | {START: a, GOAL: b}
     for end, p in ((START, a), (GOAL, b)):

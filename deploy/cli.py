@@ -23,8 +23,6 @@ from deploy.certs import add_certs_parser, cmd_certs
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
 from deploy.oracle import add_oracle_parser, cmd_oracle
-from deploy.plot import draw_map
-from deploy.replay import replay
 from deploy.report import add_report_parser, cmd_report
 from deploy.summary import ProcessReports, build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
@@ -78,6 +76,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                             ready_s=result.ready_s, recording=recording)
     summary.write(out / "summary.json")
     if not args.no_map and (out / "trajectory.csv").exists():
+        from deploy.plot import draw_map  # matplotlib: only when drawing
+
         draw_map(scenario, read_trajectory(out / "trajectory.csv"), out / "map.png",
                  collisions=[c.model_dump() for c in summary.collisions],
                  episodes=[e.model_dump() for e in summary.intervention_episodes or []],
@@ -116,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from deploy.replay import replay  # matplotlib: only when drawing
+
     try:
         path = replay(args.recording, args.out)
     except (OSError, ValueError) as exc:
