@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["cumulative_length", "direction_at", "point_at", "project"]
+__all__ = ["cumulative_length", "direction_at", "point_at", "points_at", "project"]
 
 LENGTH_EPS_M = 1e-12  # [m] segments shorter than this have no direction
 
@@ -42,6 +42,21 @@ def point_at(points: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, floa
     u = 0.0 if length <= LENGTH_EPS_M else (s - cum[i]) / length
     p = pts[i] + u * (pts[i + 1] - pts[i])
     return float(p[0]), float(p[1])
+
+
+def points_at(points: np.ndarray, cum: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``(K, 2)`` points at arc lengths ``s`` (K,): :func:`point_at` for many at once, the same numbers."""
+    pts = np.asarray(points, dtype=np.float64)
+    s = np.asarray(s, dtype=np.float64)
+    if len(pts) == 1:
+        return np.broadcast_to(pts[0], (len(s), 2)).copy()
+    i = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
+    length = cum[i + 1] - cum[i]
+    short = length <= LENGTH_EPS_M
+    u = np.where(short, 0.0, (s - cum[i]) / np.where(short, 1.0, length))
+    p = pts[i] + u[:, None] * (pts[i + 1] - pts[i])
+    p = np.where((s >= cum[-1])[:, None], pts[-1], p)
+    return np.where((s <= 0.0)[:, None], pts[0], p)  # as point_at: the start wins on a polyline of no length
 
 
 def direction_at(points: np.ndarray, cum: np.ndarray, s: float) -> tuple[float, float]:
@@ -73,6 +88,6 @@ def project(points: np.ndarray, cum: np.ndarray, p: Sequence[float], s_min: floa
     u = np.einsum("ij,ij->i", np.asarray(p, dtype=np.float64) - a, e) / np.where(len_sq > 0.0, len_sq, 1.0)
     s = cum[:-1] + np.clip(u, 0.0, 1.0) * np.sqrt(len_sq)
     s = np.clip(s, max(0.0, s_min), min(float(cum[-1]), s_max))
-    q = np.array([point_at(pts, cum, float(si)) for si in s])
+    q = points_at(pts, cum, s)
     d = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
     return float(s[int(np.argmin(d))])
