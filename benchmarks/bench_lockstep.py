@@ -3,9 +3,11 @@
 Measured side by side in one run (not a test):
 
 1. ticks/s of ``python -m deploy run table1`` (world_sim + robot_agent + workcell_server over the
-   harness hub) for the ``direct`` planner and, when it loads, ``fuzzy``: world.json's ``ticks`` over
-   its ``wall_time_s`` (first tick to the end, start-up excluded), median over ``--repeat`` runs, and
-   whether every run of a planner wrote a byte-identical trajectory.csv;
+   harness hub) for the ``direct`` planner and, when it loads, ``fuzzy``, with the default workcell
+   strategy (space-time) and with the paper's: world.json's ``ticks`` over its ``wall_time_s``
+   (first tick to the end, start-up excluded), median over ``--repeat`` runs, whether every run of a
+   configuration wrote a byte-identical trajectory.csv, and where each process's time went (its
+   report's ``busy_ms`` per tick: callbacks, encoding and publishing);
 2. the raw round trip of a 64-byte message between a ping and a pong process
    (``zenoh_pingpong.py``), through a router hub opened here as the harness opens it and directly
    peer to peer, median over ``--count`` round trips after warm-up;
@@ -43,12 +45,21 @@ TARGET_RTT_PER_TICK = 3.0  # the goal: a lockstep tick costs at most this many r
 TARGET_TICKS_PER_S = 1000.0
 
 
+PROCESSES = ("world", "agent-amr1", "workcell")  # the reports of table1's processes, <name>.json
+
+
 @dataclass
 class LockstepResult:
     planner: str
+    strategy: str
     ticks: list[int]
     wall_s: list[float]  # [s] first tick to the end, per run
     trajectory_sha: list[str]
+    busy_ms: dict[str, list[float]]  # process -> [ms] busy per tick, per run
+
+    @property
+    def label(self) -> str:
+        return f"{self.planner}, {self.strategy}"
 
     @property
     def ticks_per_s(self) -> float:
@@ -85,10 +96,11 @@ class Children:
         return proc
 
 
-def run_lockstep(planner: str, out: Path) -> tuple[int, float, str]:
-    """One lockstep run of the scenario: (ticks, wall time [s], sha256 of trajectory.csv)."""
-    argv = ["-m", "deploy", "run", SCENARIO, "--planner", planner, "--quiet", "--no-map", "--insecure",
-            "--out", str(out)]  # plain TCP, like the raw round trips it is compared with
+def run_lockstep(planner: str, strategy: str, out: Path) -> tuple[int, float, str, dict[str, float]]:
+    """One lockstep run of the scenario: (ticks, wall time [s], sha256 of trajectory.csv, busy ms per
+    tick of each process)."""
+    argv = ["-m", "deploy", "run", SCENARIO, "--planner", planner, "--workcell-strategy", strategy, "--quiet",
+            "--no-map", "--insecure", "--out", str(out)]  # plain TCP, like the raw round trips it is compared with
     with Children() as children:
         proc = children.start(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
         try:
@@ -103,16 +115,21 @@ def run_lockstep(planner: str, out: Path) -> tuple[int, float, str]:
     if stats.get("failure"):
         raise RuntimeError(f"deploy run --planner {planner}: {stats['failure']}")
     sha = hashlib.sha256((out / "trajectory.csv").read_bytes()).hexdigest()
-    return int(stats["ticks"]), float(stats["wall_time_s"]), sha
+    ticks = int(stats["ticks"])
+    busy = {p: float(json.loads((out / f"{p}.json").read_text()).get("busy_ms", 0.0)) / max(ticks, 1)
+            for p in PROCESSES}
+    return ticks, float(stats["wall_time_s"]), sha, busy
 
 
-def bench_lockstep(planner: str, repeat: int, tmp: Path) -> LockstepResult:
-    result = LockstepResult(planner, [], [], [])
+def bench_lockstep(planner: str, strategy: str, repeat: int, tmp: Path) -> LockstepResult:
+    result = LockstepResult(planner, strategy, [], [], [], {p: [] for p in PROCESSES})
     for i in range(repeat):
-        ticks, wall_s, sha = run_lockstep(planner, tmp / f"{planner}-{i}")
+        ticks, wall_s, sha, busy = run_lockstep(planner, strategy, tmp / f"{planner}-{strategy}-{i}")
         result.ticks.append(ticks)
         result.wall_s.append(wall_s)
         result.trajectory_sha.append(sha)
+        for p, ms in busy.items():
+            result.busy_ms[p].append(ms)
     return result
 
 
@@ -166,15 +183,15 @@ def fuzzy_available() -> bool:
 
 def main(repeat: int, count: int, variants: bool) -> int:
     dt_s = load_scenario(SCENARIO).dt_s
-    planners = ["direct", *(["fuzzy"] if fuzzy_available() else [])]
+    configs = [("direct", "spacetime"), *([("fuzzy", "spacetime"), ("fuzzy", "paper")] if fuzzy_available() else [])]
     print(f"lockstep {SCENARIO} (dt {dt_s:g} s), median of {repeat} runs; Zenoh RTT 64 B, median of {count}")
     lockstep: list[LockstepResult] = []
     with tempfile.TemporaryDirectory(prefix="bench_lockstep-") as tmp:
-        for planner in planners:
+        for planner, strategy in configs:
             try:
-                lockstep.append(bench_lockstep(planner, repeat, Path(tmp)))
+                lockstep.append(bench_lockstep(planner, strategy, repeat, Path(tmp)))
             except RuntimeError as exc:
-                print(f"  lockstep --planner {planner} failed: {exc}")
+                print(f"  lockstep --planner {planner} --workcell-strategy {strategy} failed: {exc}")
     rows = [("hub: client -> router -> client", rtt_hub(count)),
             ("peer to peer", rtt_peer(count))]
     if variants:
@@ -184,18 +201,19 @@ def main(repeat: int, count: int, variants: bool) -> int:
     for name, s in rows:
         print(f"{name:<34} {s['median_us']:8.1f} {s['p10_us']:8.1f} {s['p90_us']:8.1f} {s['p99_us']:8.1f}")
     rtt_hub_s, rtt_peer_s = 1e-6 * rows[0][1]["median_us"], 1e-6 * rows[1][1]["median_us"]
-    print(f"\n{'lockstep':<8} {'ticks':>6} {'ticks/s':>8} {'ms/tick':>8} {'RTT(hub)':>9} {'RTT(peer)':>10} "
-          f"{'x real time':>12} {'same csv':>9}")
+    print(f"\n{'lockstep':<18} {'ticks':>6} {'ticks/s':>8} {'ms/tick':>8} {'RTT(hub)':>9} {'RTT(peer)':>10} "
+          f"{'x real time':>12} {'same csv':>9}   busy ms/tick: world agent workcell")
     for r in lockstep:
         tick_s = 1.0 / r.ticks_per_s
-        print(f"{r.planner:<8} {statistics.median(r.ticks):6.0f} {r.ticks_per_s:8.1f} {1e3 * tick_s:8.2f} "
+        busy = "  ".join(f"{statistics.median(r.busy_ms[p]):5.2f}" for p in PROCESSES)
+        print(f"{r.label:<18} {statistics.median(r.ticks):6.0f} {r.ticks_per_s:8.1f} {1e3 * tick_s:8.2f} "
               f"{tick_s / rtt_hub_s:9.1f} {tick_s / rtt_peer_s:10.1f} {r.ticks_per_s * dt_s:12.1f} "
-              f"{'yes' if r.deterministic else 'NO':>9}")
+              f"{'yes' if r.deterministic else 'NO':>9}   {busy}")
     print(f"\ntarget: <= {TARGET_RTT_PER_TICK:g} hub RTT per tick "
           f"({1.0 / (TARGET_RTT_PER_TICK * rtt_hub_s):.0f} ticks/s here), about {TARGET_TICKS_PER_S:.0f} ticks/s "
-          f"= {TARGET_TICKS_PER_S * dt_s:.0f}x real time; the critical path world -> agent -> workcell -> world "
-          f"is 3 one-way hops = 1.5 RTT")
-    return 0 if len(lockstep) == len(planners) and all(r.deterministic for r in lockstep) else 1
+          f"= {TARGET_TICKS_PER_S * dt_s:.0f}x real time; a tick is two chains side by side, each two one-way "
+          f"hops (1 RTT): agent -> world -> agent and agent -> workcell -> agent")
+    return 0 if len(lockstep) == len(configs) and all(r.deterministic for r in lockstep) else 1
 
 
 if __name__ == "__main__":

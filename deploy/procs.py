@@ -61,6 +61,9 @@ class ProcessGroup:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{name}.log"
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        # pydantic otherwise scans every installed distribution for plugins at the first model: a
+        # tenth of a child's start-up here, and no child uses one (a value the user set is kept)
+        env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
         with open(log_path, "wb") as log_file:
             popen = subprocess.Popen(
                 [sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
