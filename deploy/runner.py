@@ -47,9 +47,7 @@ class JobRunner:
             The run's outcome from its summary.json; ``"failed"`` (with a stub summary saying why)
             when it left none; ``"skipped"`` or ``"interrupted"`` once ``stop`` was called.
         """
-        out = self.runs_dir / job.run_id
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "params.json").write_text(json.dumps(job.params(), indent=2))
+        out = self._prepare(job)
         if self.stopping.is_set():
             return "skipped"
         returncode, why = self._run_process(job, out)
@@ -64,6 +62,18 @@ class JobRunner:
             running = list(self._running.values())
         for p in running:
             _terminate(p)
+
+    def failed(self, job: Job, why: str) -> str:
+        """The outcome of a run that could not be watched to its end (``why``, e.g. its worker was
+        lost): its summary's, or ``"failed"`` with a stub summary saying why."""
+        return _outcome(job, self._prepare(job), why)
+
+    def _prepare(self, job: Job) -> Path:
+        """The run's folder, with its params.json."""
+        out = self.runs_dir / job.run_id
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "params.json").write_text(json.dumps(job.params(), indent=2))
+        return out
 
     def _run_process(self, job: Job, out: Path) -> tuple[int | None, str | None]:
         """Start ``deploy run`` for ``job`` and wait; (exit code, why it was ended or None)."""
@@ -91,7 +101,10 @@ def _outcome(job: Job, out: Path, failure: str) -> str:
     try:
         return RunSummary.read(out / "summary.json").outcome
     except (OSError, ValueError):
-        tail = (out / "deploy.log").read_text(errors="replace").splitlines()[-10:]
+        try:
+            tail = (out / "deploy.log").read_text(errors="replace").splitlines()[-10:]
+        except OSError:
+            tail = ["(no deploy.log)"]
         RunSummary(scenario=job.scenario, seed=job.seed, planner=job.variant.agent,
                    workcell=job.variant.strategy is not None, workcell_strategy=job.variant.strategy,
                    outcome="failed", failure=failure + "\n" + "\n".join(tail)).write(out / "summary.json")
