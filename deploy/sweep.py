@@ -10,20 +10,23 @@ velocity-obstacle baseline in the workcell; ``fuzzy+spacetime`` the space-time p
 (workcell_server.spacetime). ``direct+workcell``, ``direct+vo`` and ``direct+spacetime`` work too.
 At the end all runs in DIR go into ``DIR/results.csv`` (parameters and every summary.json field,
 flattened with dots; deploy.results) and the plots are drawn (deploy.sweep_plots). The plan is made
-by deploy.jobs and each run started and watched by deploy.runner.
+by deploy.jobs and each run started and watched by deploy.runner, ``--jobs`` at a time on this
+machine or, with ``--cluster``, on the workers of a Dask cluster (deploy.cluster).
 
     python -m deploy sweep table1 --latency-ms 0,100,200,400,800 --loss 0,0.1,0.3 --seeds 3 --jobs 2 --out runs/t1
     python -m deploy sweep random-200 --planners direct,fuzzy,fuzzy+workcell,fuzzy+vo --jobs 2 --out runs/r200
+    python -m deploy sweep table1 --seeds 4 --planners fuzzy --cluster local:2 --out runs/t1c
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import signal
 import sys
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +35,14 @@ from typing import Any
 from tqdm import tqdm
 
 from cell.scenario import ScenarioError, list_scenarios
+from deploy.cluster import (
+    ClusterSpec,
+    RunnerSpec,
+    open_cluster,
+    parse_cluster,
+    require_distributed,
+    run_on_cluster,
+)
 from deploy.jobs import (
     Job,
     Variant,
@@ -63,15 +74,25 @@ class SweepResult:
 
 def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequence[float], losses: Sequence[float],
           seeds: int, jobs: int = 1, record: str | None = None, maps: bool = False, retry_failed: bool = False,
-          progress: bool = True) -> SweepResult:
-    """Run the sweep (see the module docstring); raises ScenarioError/ValueError on bad input."""
+          progress: bool = True, cluster: ClusterSpec | None = None) -> SweepResult:
+    """Run the sweep (see the module docstring), on ``cluster`` if given (then ``jobs`` is not used).
+
+    Raises:
+        ScenarioError, ValueError: bad input; deploy.cluster.ClusterError (a ValueError): a cluster
+            that cannot be reached or whose workers do not see ``out``.
+    """
+    if cluster is not None:
+        out = out.absolute()  # the workers' runs write into it: the same path on every machine
     out.mkdir(parents=True, exist_ok=True)
     targets = resolve_targets(target, out)
     planned = plan_jobs(targets, variants, latencies, losses, range(seeds))
     todo = [j for j in planned if run_state(out / "runs" / j.run_id, retry_failed) == "todo"]
     bar = tqdm(total=len(todo), desc=f"sweep {target}", unit="run", file=sys.stderr, disable=not progress,
                dynamic_ncols=True)
-    outcomes, interrupted = _run_all(JobRunner(out / "runs", record, maps), todo, jobs, bar)
+    if cluster is None:
+        outcomes, interrupted = _run_all(JobRunner(out / "runs", record, maps), todo, jobs, bar)
+    else:
+        outcomes, interrupted = _run_on_cluster(cluster, out, RunnerSpec(str(out / "runs"), record, maps), todo, bar)
     rows = collect_rows(out)
     results = write_results(rows, out / "results.csv")
 
@@ -81,22 +102,43 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
 
 def _run_all(runner: JobRunner, todo: Sequence[Job], jobs: int, bar: tqdm) -> tuple[Counter[str], bool]:
     """Run ``todo``, ``jobs`` at a time; (outcome counts, whether Ctrl-C/SIGTERM ended it early)."""
-    outcomes: Counter[str] = Counter()
-    interrupted = False
     pool = ThreadPoolExecutor(max_workers=max(1, jobs))
     try:
         futures = [pool.submit(runner.run, j) for j in todo]
-        for fut in as_completed(futures):
-            outcomes[fut.result()] += 1
-            bar.update(1)
-            bar.set_postfix({k: v for k, v in sorted(outcomes.items())}, refresh=False)
-    except KeyboardInterrupt:
-        interrupted = True
-        runner.stop()
+        return _tally((fut.result() for fut in as_completed(futures)), bar, on_interrupt=runner.stop)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         bar.close()
-    return outcomes, interrupted
+
+
+def _run_on_cluster(cluster: ClusterSpec, out: Path, runner: RunnerSpec, todo: Sequence[Job],
+                    bar: tqdm) -> tuple[Counter[str], bool]:
+    """Run ``todo`` on the cluster (none: no connection); like ``_run_all``."""
+    if not todo:
+        bar.close()
+        return Counter(), False
+    try:
+        with open_cluster(cluster, out) as client, contextlib.closing(run_on_cluster(client, runner, todo)) as runs:
+            return _tally(runs, bar)  # closing the runs stops them, if Ctrl-C came between two
+    except KeyboardInterrupt:  # while the cluster started or closed
+        return Counter(), True
+    finally:
+        bar.close()
+
+
+def _tally(outcomes: Iterable[str], bar: tqdm, on_interrupt: Callable[[], None] = lambda: None
+           ) -> tuple[Counter[str], bool]:
+    """Count ``outcomes`` as they come, on the progress bar; (counts, whether Ctrl-C/SIGTERM ended it)."""
+    counts: Counter[str] = Counter()
+    try:
+        for outcome in outcomes:
+            counts[outcome] += 1
+            bar.update(1)
+            bar.set_postfix({k: v for k, v in sorted(counts.items())}, refresh=False)
+    except KeyboardInterrupt:
+        on_interrupt()
+        return counts, True
+    return counts, False
 
 
 def add_sweep_parser(sub: Any) -> None:
@@ -110,7 +152,12 @@ def add_sweep_parser(sub: Any) -> None:
     s.add_argument("--planners", "--planner", dest="planners", default="fuzzy+workcell",
                    help="comma-separated variants: direct, fuzzy, fuzzy+workcell (the paper), fuzzy+vo, "
                         "fuzzy+spacetime")
-    s.add_argument("--jobs", type=int, default=1, help=f"runs in parallel (1..{MAX_JOBS}; each run is 3+ processes)")
+    s.add_argument("--jobs", type=int, default=None,
+                   help=f"runs in parallel on this machine (1..{MAX_JOBS}, default 1; each run is 3+ processes)")
+    s.add_argument("--cluster", metavar="local:N|ADDRESS", default=None,
+                   help="run on a Dask cluster instead of --jobs (not both): local:N starts N single-threaded "
+                        "workers here; ADDRESS (tcp://HOST:8786) is a running scheduler, one run per worker "
+                        "thread, and its workers must see --out at the same path (a shared filesystem)")
     s.add_argument("--out", type=Path, required=True, help="sweep folder (runs/, results.csv, plots)")
     s.add_argument("--record", nargs="?", const="bus.mcap", default=None, metavar="NAME.mcap",
                    help="record each run's bus into runs/<run-id>/NAME.mcap (default name bus.mcap)")
@@ -138,12 +185,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         losses = parse_floats(args.loss, "--loss")
         if any(p > 1 for p in losses):
             raise ValueError(f"--loss: probabilities must be <= 1, got {args.loss!r}")
-        if args.seeds < 1 or not 1 <= args.jobs <= MAX_JOBS:
+        jobs = 1 if args.jobs is None else args.jobs
+        if args.seeds < 1 or not 1 <= jobs <= MAX_JOBS:
             raise ValueError(f"--seeds must be >= 1 and --jobs in 1..{MAX_JOBS}")
         if not variants:
             raise ValueError("--planners: name at least one variant")
-        result = sweep(args.target, args.out, variants, latencies, losses, args.seeds, args.jobs, args.record,
-                       args.maps, args.retry_failed, progress=not os.environ.get("DEPLOY_NO_PROGRESS"))
+        cluster = None
+        if args.cluster is not None:
+            if args.jobs is not None:
+                raise ValueError("--jobs and --cluster: give one (on a cluster, each worker thread runs one run)")
+            cluster = parse_cluster(args.cluster)
+            require_distributed()
+        result = sweep(args.target, args.out, variants, latencies, losses, args.seeds, jobs, args.record,
+                       args.maps, args.retry_failed, progress=not os.environ.get("DEPLOY_NO_PROGRESS"),
+                       cluster=cluster)
     except (ScenarioError, ValueError) as exc:
         print(f"deploy sweep: {exc}", file=sys.stderr)
         return EXIT_USAGE
