@@ -98,8 +98,8 @@ def open_cluster(spec: ClusterSpec, out: Path, timeout_s: float = CONNECT_TIMEOU
         try:
             client = stack.enter_context(distributed.Client(address, timeout=timeout_s))
         except Exception as exc:  # OSError when nothing answers; anything when something else does
-            raise ClusterError(f"--cluster {address}: cannot reach a Dask scheduler within {timeout_s:g} s "
-                               f"({_one_line(exc)})") from None
+            raise ClusterError(f"--cluster {address}: cannot reach a Dask scheduler ({timeout_s:g} s timeout; "
+                               f"{_one_line(exc)})") from None
         try:
             client.wait_for_workers(1, timeout=timeout_s)
         except TimeoutError:

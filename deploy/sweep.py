@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import os
 import signal
 import sys
@@ -87,10 +88,10 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
     targets = resolve_targets(target, out)
     planned = plan_jobs(targets, variants, latencies, losses, range(seeds))
     todo = [j for j in planned if run_state(out / "runs" / j.run_id, retry_failed) == "todo"]
-    bar = tqdm(total=len(todo), desc=f"sweep {target}", unit="run", file=sys.stderr, disable=not progress,
-               dynamic_ncols=True)
+    bar = functools.partial(tqdm, total=len(todo), desc=f"sweep {target}", unit="run", file=sys.stderr,
+                            disable=not progress, dynamic_ncols=True)
     if cluster is None:
-        outcomes, interrupted = _run_all(JobRunner(out / "runs", record, maps), todo, jobs, bar)
+        outcomes, interrupted = _run_all(JobRunner(out / "runs", record, maps), todo, jobs, bar())
     else:
         outcomes, interrupted = _run_on_cluster(cluster, out, RunnerSpec(str(out / "runs"), record, maps), todo, bar)
     rows = collect_rows(out)
@@ -112,18 +113,17 @@ def _run_all(runner: JobRunner, todo: Sequence[Job], jobs: int, bar: tqdm) -> tu
 
 
 def _run_on_cluster(cluster: ClusterSpec, out: Path, runner: RunnerSpec, todo: Sequence[Job],
-                    bar: tqdm) -> tuple[Counter[str], bool]:
-    """Run ``todo`` on the cluster (none: no connection); like ``_run_all``."""
+                    make_bar: Callable[[], tqdm]) -> tuple[Counter[str], bool]:
+    """Run ``todo`` on the cluster (none: no connection), the progress bar shown once it is up;
+    like ``_run_all``."""
     if not todo:
-        bar.close()
         return Counter(), False
     try:
-        with open_cluster(cluster, out) as client, contextlib.closing(run_on_cluster(client, runner, todo)) as runs:
+        with open_cluster(cluster, out) as client, make_bar() as bar, \
+                contextlib.closing(run_on_cluster(client, runner, todo)) as runs:
             return _tally(runs, bar)  # closing the runs stops them, if Ctrl-C came between two
     except KeyboardInterrupt:  # while the cluster started or closed
         return Counter(), True
-    finally:
-        bar.close()
 
 
 def _tally(outcomes: Iterable[str], bar: tqdm, on_interrupt: Callable[[], None] = lambda: None
