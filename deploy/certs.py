@@ -70,12 +70,12 @@ def _grants(cell: str, robots: Sequence[str]) -> dict[str, tuple[list[str], list
     def every(topic: str) -> str:
         return keys.robot_pattern(cell, "*", topic)
 
-    tick, done = keys.sim_key(cell, "tick"), keys.sim_key(cell, "tick_done")
+    tick, done, tracks = keys.sim_key(cell, "tick"), keys.sim_key(cell, "tick_done"), keys.sim_key(cell, "tracks")
     out = {
-        "world": ([every("state"), every("sonar"), keys.obstacle_pattern(cell), tick, keys.WORLD.heartbeat_key(cell)],
+        "world": ([every("state"), every("sonar"), tracks, tick, keys.WORLD.heartbeat_key(cell)],
                   [every("cmd"), done], keys.WORLD.alive_key(cell)),
         "workcell": ([every("subgoal"), every("route"), done, keys.WORKCELL.heartbeat_key(cell)],
-                     [every("report"), keys.obstacle_pattern(cell), tick], keys.WORKCELL.alive_key(cell)),
+                     [every("report"), tracks, tick], keys.WORKCELL.alive_key(cell)),
         "hub": ([], [keys.cell_pattern(cell)], keys.alive_key(cell, "harness", "hub")),  # records, sends nothing
     }
     for rid in robots:

@@ -30,7 +30,7 @@ from protocol.codec import ProtocolError, decode, encode
 from protocol.messages import (
     Heartbeat,
     Message,
-    ObstacleTrack,
+    ObstacleTracks,
     RobotReport,
     RobotState,
     Route,
@@ -129,8 +129,11 @@ def _message(rng: np.random.Generator) -> Message:
         return RobotReport(**h, robot_id=rid, tick=tick, x=xy[0], y=xy[1], theta=0.0, v=_num(rng), omega=0.0,
                            goal=xy, max_speed=abs(_num(rng)), max_turn_rate=1.0, radius=abs(_num(rng)))
     if kind == 5:
-        return ObstacleTrack(**h, obstacle_id=str(rng.choice(IDS)), tick=tick, x=xy[0], y=xy[1], vx=_num(rng),
-                             vy=_num(rng), radius=abs(_num(rng)))
+        n = int(rng.integers(0, 4))
+        ids = tuple(dict.fromkeys(str(rng.choice(IDS)) for _ in range(n)))
+        return ObstacleTracks(**h, tick=tick, ids=ids, x=tuple(_num(rng) for _ in ids), y=tuple(_num(rng) for _ in ids),
+                              vx=tuple(_num(rng) for _ in ids), vy=tuple(_num(rng) for _ in ids),
+                              radius=tuple(abs(_num(rng)) for _ in ids))
     if kind == 6:
         return Subgoal(**h, robot_id=rid, tick=tick, x=xy[0], y=xy[1], advised_speed=abs(_num(rng)),
                        valid_until=abs(_num(rng)), c_min=math.inf)

@@ -1,7 +1,7 @@
 """Redraw a run's location map from its MCAP recording alone.
 
 The trajectory is rebuilt from the messages: ``RobotState`` (robot poses per tick),
-``ObstacleTrack`` (obstacle positions per tick) and ``VelocityCommand`` (the subgoal the agent
+``ObstacleTracks`` (obstacle positions per tick) and ``VelocityCommand`` (the subgoal the agent
 applied with its command for tick k, which shows on the pose of tick k + 1, as in
 trajectory.csv); intervention episodes from ``Subgoal`` messages (grouped like the workcell
 does); collisions from the first ``RobotState`` with status ``collision``.
@@ -18,7 +18,7 @@ from typing import Any
 
 from deploy.plot import draw_map
 from deploy.record import Recording, read_recording
-from protocol.messages import ObstacleTrack, RobotState, Subgoal, VelocityCommand
+from protocol.messages import ObstacleTracks, RobotState, Subgoal, VelocityCommand
 from workcell_server.episodes import EpisodeGrouper
 from world_sim.recorder import write_trajectory_csv
 
@@ -37,11 +37,12 @@ def trajectory_from_recording(rec: Recording) -> list[dict[str, Any]]:
                 "tick": m.tick, "t": m.t_sim, "kind": "robot", "id": m.robot_id, "x": m.x, "y": m.y,
                 "theta": m.theta, "v": m.v, "subgoal_x": "" if sg is None else sg[0],
                 "subgoal_y": "" if sg is None else sg[1], "status": m.status}
-        elif isinstance(m, ObstacleTrack):
-            rows[(m.tick, "obstacle", m.obstacle_id)] = {
-                "tick": m.tick, "t": m.t_sim, "kind": "obstacle", "id": m.obstacle_id, "x": m.x, "y": m.y,
-                "theta": math.atan2(m.vy, m.vx), "v": math.hypot(m.vx, m.vy), "subgoal_x": "",
-                "subgoal_y": "", "status": ""}
+        elif isinstance(m, ObstacleTracks):
+            for oid, x, y, vx, vy in zip(m.ids, m.x, m.y, m.vx, m.vy, strict=True):
+                rows[(m.tick, "obstacle", oid)] = {
+                    "tick": m.tick, "t": m.t_sim, "kind": "obstacle", "id": oid, "x": x, "y": y,
+                    "theta": math.atan2(vy, vx), "v": math.hypot(vx, vy), "subgoal_x": "",
+                    "subgoal_y": "", "status": ""}
     order = {"robot": 0, "obstacle": 1}
     return [rows[k] for k in sorted(rows, key=lambda k: (k[0], order[k[1]]))]
 

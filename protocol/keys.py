@@ -1,10 +1,9 @@
 """Key expressions of the bus, built and parsed here and nowhere else.
 
-Layout (``<cell>`` is the workcell name, ``<id>`` a robot or obstacle id)::
+Layout (``<cell>`` is the workcell name, ``<id>`` a robot id)::
 
     fms/<cell>/robot/<id>/{state,sonar,cmd,report,subgoal,route}
-    fms/<cell>/obstacle/<id>/track
-    fms/<cell>/sim/{tick,tick_done}
+    fms/<cell>/sim/{tick,tick_done,tracks}     (tracks: every moving obstacle of a tick)
     fms/<cell>/heartbeat/<role>/<id>
     fms/<cell>/alive/<role>/<id>        (liveliness tokens)
 
@@ -23,7 +22,7 @@ from typing import Literal
 
 ROOT = "fms"
 ROBOT_TOPICS = ("state", "sonar", "cmd", "report", "subgoal", "route")
-SIM_TOPICS = ("tick", "tick_done")
+SIM_TOPICS = ("tick", "tick_done", "tracks")
 ROLES = ("world", "agent", "workcell", "harness")
 _CHUNK = re.compile(r"^[A-Za-z0-9_.-]+$")
 
@@ -41,11 +40,6 @@ def robot_key(cell: str, robot_id: str, topic: RobotTopic) -> str:
     if topic not in ROBOT_TOPICS:
         raise ValueError(f"robot topic {topic!r} is not one of {ROBOT_TOPICS}")
     return f"{ROOT}/{_chunk(cell, 'cell')}/robot/{_chunk(robot_id, 'robot id')}/{topic}"
-
-
-def obstacle_key(cell: str, obstacle_id: str) -> str:
-    """Key of a moving obstacle's track."""
-    return f"{ROOT}/{_chunk(cell, 'cell')}/obstacle/{_chunk(obstacle_id, 'obstacle id')}/track"
 
 
 def sim_key(cell: str, topic: Literal["tick", "tick_done"]) -> str:
@@ -73,11 +67,6 @@ def alive_pattern(cell: str) -> str:
 def robot_pattern(cell: str, robot_id: str = "*", topic: str = "*") -> str:
     """Selector over robot topics (wildcards allowed)."""
     return f"{ROOT}/{_chunk(cell, 'cell')}/robot/{robot_id}/{topic}"
-
-
-def obstacle_pattern(cell: str) -> str:
-    """Selector matching every obstacle track of a cell."""
-    return f"{ROOT}/{_chunk(cell, 'cell')}/obstacle/*/track"
 
 
 def cell_pattern(cell: str) -> str:
@@ -123,10 +112,10 @@ def _role(role: str) -> str:
 
 @dataclass(frozen=True)
 class ParsedKey:
-    """A key split into its parts; ``entity`` is the robot/obstacle/node id, or '' for sim keys."""
+    """A key split into its parts; ``entity`` is the robot/node id, or '' for sim keys."""
 
     cell: str
-    kind: Literal["robot", "obstacle", "sim", "heartbeat", "alive"]
+    kind: Literal["robot", "sim", "heartbeat", "alive"]
     entity: str
     topic: str
     role: str = ""
@@ -140,8 +129,6 @@ def parse_key(key: str) -> ParsedKey:
     cell, kind, rest = parts[1], parts[2], parts[3:]
     if kind == "robot" and len(rest) == 2 and rest[1] in ROBOT_TOPICS:
         return ParsedKey(cell, "robot", rest[0], rest[1])
-    if kind == "obstacle" and len(rest) == 2 and rest[1] == "track":
-        return ParsedKey(cell, "obstacle", rest[0], "track")
     if kind == "sim" and len(rest) == 1 and rest[0] in SIM_TOPICS:
         return ParsedKey(cell, "sim", "", rest[0])
     if kind in ("heartbeat", "alive") and len(rest) == 2 and rest[0] in ROLES:

@@ -115,17 +115,31 @@ class RobotReport(Header):
     route_version: Annotated[int, Field(ge=0)] = 0  # version of the route it follows (0 = none)
 
 
-class ObstacleTrack(Header):
-    """World -> workcell: a moving obstacle whose path the workcell knows."""
+MAX_TRACKS = 256  # tracks in one ObstacleTracks message (a tick with more is sent in several)
 
-    type: Literal["obstacle_track"] = "obstacle_track"
-    obstacle_id: Ident
+
+class ObstacleTracks(Header):
+    """World -> workcell: the moving obstacles of one tick, in columns (one message, not one per
+    obstacle: a tick of a floor with 100 vehicles is one publish, one decode)."""
+
+    type: Literal["obstacle_tracks"] = "obstacle_tracks"
     tick: Annotated[int, Field(ge=0)]
-    x: Finite
-    y: Finite
-    vx: Finite  # [m/s]
-    vy: Finite  # [m/s]
-    radius: NonNegFinite  # [m]
+    ids: Annotated[tuple[Ident, ...], Field(max_length=MAX_TRACKS)]
+    x: Annotated[tuple[Finite, ...], Field(max_length=MAX_TRACKS)]  # [m]
+    y: Annotated[tuple[Finite, ...], Field(max_length=MAX_TRACKS)]  # [m]
+    vx: Annotated[tuple[Finite, ...], Field(max_length=MAX_TRACKS)]  # [m/s]
+    vy: Annotated[tuple[Finite, ...], Field(max_length=MAX_TRACKS)]  # [m/s]
+    radius: Annotated[tuple[NonNegFinite, ...], Field(max_length=MAX_TRACKS)]  # [m]
+
+    @model_validator(mode="after")
+    def _columns(self) -> ObstacleTracks:
+        n = len(self.ids)
+        for name in ("x", "y", "vx", "vy", "radius"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name} has {len(getattr(self, name))} values for {n} ids")
+        if len(set(self.ids)) != n:
+            raise ValueError("an obstacle id appears twice")
+        return self
 
 
 MAX_PLAN_POINTS = 64
@@ -205,7 +219,7 @@ class Heartbeat(Header):
     status: str = "ok"
 
 
-Message = (Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTrack | Subgoal | Route | TickDone
+Message = (Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTracks | Subgoal | Route | TickDone
            | Heartbeat)
 MESSAGE_TYPES: tuple[type[Header], ...] = (
     Tick,
@@ -213,7 +227,7 @@ MESSAGE_TYPES: tuple[type[Header], ...] = (
     SonarScan,
     VelocityCommand,
     RobotReport,
-    ObstacleTrack,
+    ObstacleTracks,
     Subgoal,
     Route,
     TickDone,

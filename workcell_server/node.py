@@ -1,7 +1,7 @@
 """The workcell computer as a bus node: robot reports (over the impaired link) and obstacle tracks
 in; collision indices every tick; virtual subgoals (over the link) out when coordination is on.
 
-Lockstep: it works on tick k once it holds the world's Tick k (sent after every track of tick k)
+Lockstep: it works on tick k once it holds the world's Tick k and every obstacle's track of tick k
 and the report of tick k from every robot (each is *offered* to that robot's uplink, which decides
 whether and when it is delivered), then publishes its subgoals and finally ``TickDone`` k.
 Real time: it works on every tick as it comes, with whatever the link has delivered by then.
@@ -17,7 +17,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
 from protocol.messages import (
     MAX_PLAN_POINTS,
     Message,
-    ObstacleTrack,
+    ObstacleTracks,
     RobotReport,
     Route,
     Subgoal,
@@ -52,6 +52,19 @@ class WorkcellNodeConfig:
     cell: str
     mode: str = "lockstep"
     uplink: LinkImpairment = field(default_factory=LinkImpairment)
+
+
+class _Track(NamedTuple):
+    """One obstacle's row of an ObstacleTracks message."""
+
+    obstacle_id: str
+    t_sim: float
+    tick: int
+    x: float
+    y: float
+    vx: float
+    vy: float
+    radius: float
 
 
 @dataclass
@@ -77,6 +90,7 @@ class WorkcellNode:
         self.detours: dict[str, int] = {}  # robot id -> detour subgoals sent
         self._wall = wall  # stamps t_wall of what it sends
         self.k_tick = keys.sim_key(config.cell, "tick")
+        self.k_tracks = keys.sim_key(config.cell, "tracks")
         self.k_done = keys.sim_key(config.cell, "tick_done")
         self.done = False
         self.world_gone = False  # ended because the world went away
@@ -86,7 +100,7 @@ class WorkcellNode:
         self._raw_tick: dict[str, int] = {}  # robot id -> latest raw report tick seen
         self._uplinks: dict[str, ImpairedLink[RobotReport]] = {}
         self._robots: dict[str, RobotReport] = {}  # delivered reports
-        self._tracks: dict[str, ObstacleTrack] = {}
+        self._tracks: dict[str, _Track] = {}  # obstacle id -> its newest track
         self._age_est_s: float | None = None
         self.min_index: dict[str, MinIndex] = {}
         self.interventions: dict[str, int] = {}  # robot id -> subgoals sent
@@ -94,6 +108,7 @@ class WorkcellNode:
         self.episodes = EpisodeGrouper()  # intervention episodes of the subgoals sent
         self._triggered: dict[str, bool] = {}
         self.ticks = 0
+        self.refused = 0  # impossible messages: a track under a robot's id
         self.age_sum_s = 0.0
         self.age_max_s = 0.0
         self.age_count = 0
@@ -101,7 +116,7 @@ class WorkcellNode:
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
         c = self.config.cell
-        return [keys.robot_pattern(c, "*", "report"), keys.obstacle_pattern(c), self.k_tick]
+        return [keys.robot_pattern(c, "*", "report"), self.k_tracks, self.k_tick]
 
     def start(self, now: float) -> list[tuple[str, Message]]:
         return []
@@ -129,8 +144,15 @@ class WorkcellNode:
                 self._uplinks[msg.robot_id] = link
             link.offer(msg, msg.t_sim if self.config.mode == "lockstep" else now)
             self._raw_tick[msg.robot_id] = max(self._raw_tick.get(msg.robot_id, -1), msg.tick)
-        elif isinstance(msg, ObstacleTrack):
-            self._tracks[msg.obstacle_id] = msg
+        elif isinstance(msg, ObstacleTracks) and key == self.k_tracks:
+            robots = set(self._robots) | set(self._tick.robots if self._tick is not None else ())
+            for i, oid in enumerate(msg.ids):
+                if oid in robots:  # a robot is no obstacle of its own: a forged or broken track
+                    self.refused += 1
+                    log.warning("track of %r refused: that is a robot's id", oid)
+                    continue
+                self._tracks[oid] = _Track(oid, msg.t_sim, msg.tick, msg.x[i], msg.y[i], msg.vx[i], msg.vy[i],
+                                           msg.radius[i])
         elif isinstance(msg, Tick) and key == self.k_tick:
             self._tick = msg
             if msg.final:
@@ -269,6 +291,8 @@ class WorkcellNode:
         planner then extrapolates the others at constant velocity)."""
         out = []
         for o in self._tracks.values():
+            if o.obstacle_id in self._robots:  # a track from before that id reported as a robot
+                continue
             spec = self.known_routes.get(o.obstacle_id)
             if spec is None or t_eff is None:
                 out.append(MoverView(id=o.obstacle_id, t_s=o.t_sim, x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius_m=o.radius))
@@ -308,6 +332,7 @@ class WorkcellNode:
             total = total.merge(link.stats)
         return {
             "ticks": self.ticks,
+            "refused": self.refused,
             "coordination": self.planner is not None,
             "uplink": total.as_dict(),
             "uplink_per_robot": {rid: link.stats.as_dict() for rid, link in self._uplinks.items()},

@@ -170,7 +170,7 @@ class SpacetimePlanner:
         afresh from where it is (so a robot beside a machine is not held to a line it cannot get
         back to); the straight line to the goal without a layout."""
         pts = self.routes.route_points(robot.id) if self.routes is not None else None
-        if pts is None:
+        if pts is None or len(pts) < 2:  # no route, or one of a single point (a robot reported at its goal)
             path = _Path.of(np.array([[x, y], list(robot.goal)], dtype=np.float64))
             return path, project(path.pts, path.cum, (x, y))
         path = _Path.of(pts)
@@ -179,7 +179,8 @@ class SpacetimePlanner:
         if self.routes is not None and math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
             try:
                 fresh = _Path.of(self.routes.route_from((x, y), robot.goal, robot.radius_m).waypoints)
-                return fresh, project(fresh.pts, fresh.cum, (x, y))
+                if len(fresh.pts) >= 2:
+                    return fresh, project(fresh.pts, fresh.cum, (x, y))
             except NoRouteError:
                 pass
         return path, s0

@@ -11,8 +11,8 @@ time; a robot whose command for the last tick is missing keeps its previous one 
     node = WorldNode(WorldNodeConfig(cell="cell1"), World(load_scenario("table1"), seed=0))
     outputs = node.start(now)   # waits for readiness, then frame 0
 
-A frame is, in this order: each robot's state and scan, the Tick (the agents can start), then each
-obstacle's track (the workcell waits for every track of the tick, so order does not matter).
+A frame is, in this order: each robot's state and scan, the Tick (the agents can start), then the
+obstacles' tracks in one ObstacleTracks message (the workcell waits for every track of the tick).
 """
 
 from __future__ import annotations
@@ -25,8 +25,9 @@ from typing import Any
 
 from protocol import keys
 from protocol.messages import (
+    MAX_TRACKS,
     Message,
-    ObstacleTrack,
+    ObstacleTracks,
     RobotState,
     SonarScan,
     Tick,
@@ -67,7 +68,7 @@ class WorldNode:
         self._k_state = {r: keys.robot_key(c, r, "state") for r in self.robot_ids}
         self._k_sonar = {r: keys.robot_key(c, r, "sonar") for r in self.robot_ids}
         self._k_cmd = {keys.robot_key(c, r, "cmd"): r for r in self.robot_ids}
-        self._k_track = {o: keys.obstacle_key(c, o) for o in self.obstacle_ids}
+        self._k_tracks = keys.sim_key(c, "tracks")
         self._k_tick = keys.sim_key(c, "tick")
         self._k_done = keys.sim_key(c, "tick_done")
         self.expected = {keys.agent_identity(r) for r in self.robot_ids}
@@ -237,10 +238,13 @@ class WorldNode:
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
                 ranges=tuple(float(r) for r in w.sonar(rid)))))
         out.append((self._k_tick, self._tick_message(t, k, wall, final)))
-        for o in w.obstacle_states():
-            out.append((self._k_track[o.id], ObstacleTrack(
-                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, obstacle_id=o.id, tick=k,
-                x=o.x, y=o.y, vx=o.vx, vy=o.vy, radius=o.radius)))
+        obstacles = w.obstacle_states()
+        for i in range(0, len(obstacles), MAX_TRACKS):  # one message per tick (per MAX_TRACKS of them)
+            part = obstacles[i:i + MAX_TRACKS]
+            out.append((self._k_tracks, ObstacleTracks(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k,
+                ids=tuple(o.id for o in part), x=tuple(o.x for o in part), y=tuple(o.y for o in part),
+                vx=tuple(o.vx for o in part), vy=tuple(o.vy for o in part), radius=tuple(o.radius for o in part))))
         return out
 
     def _tick_message(self, t: float, k: int, wall: float, final: bool) -> Tick:

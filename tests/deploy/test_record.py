@@ -15,7 +15,7 @@ from mcap.reader import make_reader
 from deploy.record import from_json, message_schema, read_recording, to_json
 from deploy.replay import replay, trajectory_from_recording
 from protocol.messages import MESSAGE_TYPES, Subgoal
-from tests.deploy.test_sweep import SHORT, write_short_scenario
+from tests.deploy.test_sweep import write_short_scenario
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -54,7 +54,7 @@ def test_a_recording_round_trips(tmp_path) -> None:
     assert summary["recording"]["messages"] == len(rec.messages)
     ticks = world["ticks"]
     assert counts["RobotState"] == counts["SonarScan"] == counts["Tick"] == ticks + 1
-    assert counts["ObstacleTrack"] == (ticks + 1) * len(SHORT["obstacles"])
+    assert counts["ObstacleTracks"] == ticks + 1  # every obstacle of a tick in one message
     assert counts["VelocityCommand"] == ticks and counts["TickDone"] == cell["ticks"]
     assert counts["RobotReport"] == cell["uplink"]["sent"]
     assert counts["Subgoal"] == sum(cell["subgoals_sent"].values()) > 0

@@ -8,7 +8,7 @@ import pytest
 
 from protocol import keys
 from protocol.link import LinkImpairment
-from protocol.messages import ObstacleTrack, RobotReport, Subgoal, Tick, TickDone
+from protocol.messages import ObstacleTracks, RobotReport, Subgoal, Tick, TickDone
 from workcell_server.config import load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig
 from workcell_server.strategy import StrategyPlanner
@@ -22,9 +22,9 @@ def report(k: int, y: float, rid: str = "amr1") -> RobotReport:
                        max_accel=0.5, radius=0.25)
 
 
-def track(k: int, y: float) -> ObstacleTrack:
-    return ObstacleTrack(sender="world", t_sim=k * 0.1, obstacle_id="obs1", tick=k, x=3.0, y=y, vx=0.0, vy=-0.2,
-                         radius=0.25)
+def track(k: int, y: float) -> ObstacleTracks:
+    return ObstacleTracks(sender="world", t_sim=k * 0.1, tick=k, ids=("obs1",), x=(3.0,), y=(y,), vx=(0.0,),
+                          vy=(-0.2,), radius=(0.25,))
 
 
 def tick(k: int, robots=("amr1",)) -> Tick:
@@ -32,7 +32,7 @@ def tick(k: int, robots=("amr1",)) -> Tick:
 
 
 def feed(n: WorkcellNode, k: int, robot_y: float, obs_y: float, robots=("amr1",)):
-    out = n.on_message(keys.obstacle_key(CELL, "obs1"), track(k, obs_y), 0.0)
+    out = n.on_message(keys.sim_key(CELL, "tracks"), track(k, obs_y), 0.0)
     out += n.on_message(keys.sim_key(CELL, "tick"), tick(k, robots), 0.0)
     for rid in robots:
         out += n.on_message(keys.robot_key(CELL, rid, "report"), report(k, robot_y, rid), 0.0)
@@ -54,7 +54,7 @@ def test_monitor_computes_collision_index_and_sends_tick_done_only() -> None:
 
 def test_waits_for_every_robot_report_in_lockstep() -> None:
     n = make(planner=False)
-    n.on_message(keys.obstacle_key(CELL, "obs1"), track(0, 5.0), 0.0)
+    n.on_message(keys.sim_key(CELL, "tracks"), track(0, 5.0), 0.0)
     assert n.on_message(keys.sim_key(CELL, "tick"), tick(0, ("amr1", "amr2")), 0.0) == []
     assert n.on_message(keys.robot_key(CELL, "amr1", "report"), report(0, 1.0), 0.0) == []
     out = n.on_message(keys.robot_key(CELL, "amr2", "report"), report(0, 1.0, "amr2"), 0.0)
@@ -101,7 +101,7 @@ def test_waits_for_every_track_of_the_tick_whatever_the_arrival_order() -> None:
     n = make(planner=False)
     assert n.on_message(keys.sim_key(CELL, "tick"), tick(0), 0.0) == []
     assert n.on_message(keys.robot_key(CELL, "amr1", "report"), report(0, 1.0), 0.0) == []  # track 0 missing
-    out = n.on_message(keys.obstacle_key(CELL, "obs1"), track(0, 5.0), 0.0)
+    out = n.on_message(keys.sim_key(CELL, "tracks"), track(0, 5.0), 0.0)
     assert [type(m) for _, m in out] == [TickDone]
 
 
@@ -123,3 +123,15 @@ def test_subgoals_of_consecutive_ticks_form_one_logged_episode(caplog) -> None:
     assert ep["subgoals"] == 3 and ep["obstacles"] == {"obs1": 3} and ep["c_s"] > 0.0
     assert [r.getMessage() for r in caplog.records if "guiding" in r.getMessage()] == [
         f"t=0.0 s: guiding amr1 around obs1 (C={ep['c_s']:.2f} s)"]
+
+
+def test_a_track_under_a_robots_id_is_refused_and_counted() -> None:
+    n = WorkcellNode(WorkcellNodeConfig(cell=CELL), planner=StrategyPlanner(load_workcell_config()))
+    feed(n, 0, robot_y=1.0, obs_y=5.0)
+    ghost = ObstacleTracks(sender="world", t_sim=0.1, tick=1, ids=("amr1", "obs1"), x=(3.0, 3.0), y=(1.2, 4.9),
+                           vx=(0.0, 0.0), vy=(0.0, -0.2), radius=(0.25, 0.25))
+    n.on_message(keys.sim_key(CELL, "tracks"), ghost, 0.0)
+    out = n.on_message(keys.sim_key(CELL, "tick"), tick(1), 0.0)
+    out += n.on_message(keys.robot_key(CELL, "amr1", "report"), report(1, 1.0), 0.0)
+    assert n.refused == 1 and n.stats()["refused"] == 1
+    assert any(isinstance(m, TickDone) and m.tick == 1 for _, m in out)  # obs1's track was taken, the run goes on

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from cell.scenario import load_scenario
 from protocol import keys
-from protocol.messages import ObstacleTrack, RobotState, SonarScan, Tick, TickDone, VelocityCommand
+from protocol.messages import ObstacleTracks, RobotState, SonarScan, Tick, TickDone, VelocityCommand
 from world_sim.node import WorldNode, WorldNodeConfig
 from world_sim.world import World
 
@@ -29,7 +29,8 @@ def test_waits_for_every_process_then_sends_frame_in_order() -> None:
     assert n.on_alive("agent", "amr1", True, 0.0) == []
     out = n.on_alive("workcell", "workcell", True, 0.0)
     kinds = [type(m) for _, m in out]
-    assert kinds == [RobotState, SonarScan, Tick] + [ObstacleTrack] * 4
+    assert kinds == [RobotState, SonarScan, Tick, ObstacleTracks]  # the tick's four obstacles in one
+    assert out[3][1].ids == ("obs1", "obs2", "obs3", "obs4")
     tick = out[2][1]
     assert tick.tick == 0 and tick.robots == ("amr1",) and tick.workcell
 
