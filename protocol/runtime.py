@@ -111,12 +111,18 @@ class NodeHost:
         self._beats = 0
         self._next_beat = clock()
         self._next_timer = clock()
+        self._finished = False
         if hasattr(node, "emit"):
             node.emit = self._send  # called only inside a callback, under the lock
 
     @property
     def finished(self) -> bool:
-        """The node is done, or failed."""
+        """The node is done, or failed, and everything it returned up to then is published (a
+        node marks itself done before its host sends its last messages: the process must not
+        close its session in between)."""
+        return self._finished
+
+    def _ended(self) -> bool:
         return self.error is not None or self.node.done
 
     def counters(self) -> TransportCounters:
@@ -129,7 +135,8 @@ class NodeHost:
 
     def _run(self, fn: Callable[[float], Outputs]) -> None:
         with self.lock:
-            if self.finished:
+            if self._ended():
+                self._finished = True
                 return
             t0 = time.perf_counter()
             try:
@@ -138,7 +145,8 @@ class NodeHost:
                 log.exception("node failed")
                 self.error = exc
             self.busy_s += time.perf_counter() - t0
-            if self.finished:
+            if self._ended():
+                self._finished = True  # only now: the last frame is out
                 self.wake.set()
 
     def start(self) -> None:

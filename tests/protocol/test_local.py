@@ -5,6 +5,7 @@ from __future__ import annotations
 from protocol import keys
 from protocol.local import LocalBus
 from protocol.messages import Heartbeat, Message, TickDone
+from protocol.runtime import NodeHost
 
 CELL = "c1"
 
@@ -100,3 +101,22 @@ def test_a_bad_payload_is_counted_not_fatal() -> None:
     bus._post(keys.sim_key(CELL, "tick_done"), b"\xc1garbage")
     bus.run(until=lambda: False)
     assert host.counters().bad_messages == 1 and host.counters().received == 1 and sink.got == []
+
+
+def test_a_host_is_finished_only_once_the_last_messages_are_out() -> None:
+    # a node marks itself done before its host publishes what it returned: a process that closed
+    # its session on `finished` in between lost the world's final frame (seen once under load)
+    class Last:
+        identity, watch_liveliness, done = keys.WORLD, False, False
+
+        def patterns(self) -> list[str]:
+            return []
+
+        def start(self, now: float) -> list:
+            self.done = True
+            return [(keys.sim_key(CELL, "tick"), TickDone(sender="world", tick=k)) for k in range(3)]
+
+    seen: list[bool] = []
+    host = NodeHost(Last(), lambda key, payload: seen.append(host.finished), CELL, heartbeat_s=None)
+    host.start()
+    assert seen == [False, False, False] and host.finished
