@@ -42,7 +42,7 @@ def robot_key(cell: str, robot_id: str, topic: RobotTopic) -> str:
     return f"{ROOT}/{_chunk(cell, 'cell')}/robot/{_chunk(robot_id, 'robot id')}/{topic}"
 
 
-def sim_key(cell: str, topic: Literal["tick", "tick_done"]) -> str:
+def sim_key(cell: str, topic: Literal["tick", "tick_done", "tracks"]) -> str:
     """Key of a simulation-control topic."""
     if topic not in SIM_TOPICS:
         raise ValueError(f"sim topic {topic!r} is not one of {SIM_TOPICS}")

@@ -1,10 +1,11 @@
-"""The simulated world as a bus node: publishes every robot's state and sonar scan, every moving
-obstacle's track and then the Tick; steps when it has what the mode requires.
+"""The simulated world as a bus node: publishes every robot's state and sonar scan, the Tick and
+the moving obstacles' tracks; steps when it has what the mode requires.
 
 Lockstep: tick k+1 is simulated once the command of every robot for tick k is here and (unless
-there is no workcell) the workcell's TickDone k-1, so the same scenario, seed and flags give the same
-trajectory. The workcell's decision of tick k runs while the world steps: its advice is first used
-by the agents at tick k+1, and they wait for TickDone k themselves, so the world does not need to. The world starts once the liveliness token of every expected process is up, and stops
+there is no workcell) the workcell's TickDone k-1, so the same scenario, seed and flags give the
+same trajectory. The workcell's decision of tick k runs while the world steps: its advice is first
+used by the agents at tick k+1, and they wait for TickDone k themselves, so the world does not need
+to. The world starts once the liveliness token of every expected process is up, and stops
 with an error if one of them goes away mid-run. Real time: it steps every dt/speed seconds of wall
 time; a robot whose command for the last tick is missing keeps its previous one (counted late).
 
@@ -202,9 +203,13 @@ class WorldNode:
         self.failure = why
         self.done = True
 
+    def _missing_commands(self, k: int) -> list[str]:
+        """The robots whose command for tick k is not here yet."""
+        return [r for r in self.robot_ids if self._commands.get(r) is None or self._commands[r].tick != k]
+
     def _waiting_for(self) -> list[str]:
         k = self.world.tick
-        out = [f"command of {r}" for r in self.robot_ids if self._commands.get(r) is None or self._commands[r].tick != k]
+        out = [f"command of {r}" for r in self._missing_commands(k)]
         if self._needs_workcell(k - 1):
             out.append("workcell TickDone")
         return out
@@ -283,7 +288,7 @@ class WorldNode:
             self._waiting_since = self._waiting_since if self._waiting_since is not None else now
             return []
         self._waiting_since = None
-        if any(self._commands.get(r) is None or self._commands[r].tick != k for r in self.robot_ids):
+        if self._missing_commands(k):
             return []
         self._last_progress = now
         out = self._apply(k, now)
