@@ -28,6 +28,7 @@ from shapely.geometry import Polygon
 from protocol.errors import first_error
 
 __all__ = [
+    "JobSpec",
     "MachineSpec",
     "ObstacleSpec",
     "RobotSpec",
@@ -82,6 +83,7 @@ class RobotSpec:
     max_accel_mps2: float | None  # [m/s^2], None = unlimited
     radius_m: float  # [m]
     goal_station: str | None = None  # the station the file names as goal, if any
+    # With jobs, ``goal`` is where the robot parks when it has none (its start unless the file gives one).
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,19 @@ class StationSpec:
 
 
 @dataclass(frozen=True)
+class JobSpec:
+    """One transport job: carry a load from station ``from_station`` to ``to_station``."""
+
+    id: str
+    from_station: str
+    to_station: str
+    release_s: float  # [s] sim time from which it may be started
+    deadline_s: float  # [s] sim time by which it should be delivered
+    load_s: float  # [s] docked at from_station to load
+    unload_s: float  # [s] docked at to_station to unload
+
+
+@dataclass(frozen=True)
 class MachineSpec:
     """A machine block: a closed polygon [m] that is a wall to the robots and their sonar."""
 
@@ -139,7 +154,13 @@ class Scenario:
     walls: tuple[tuple[Point, ...], ...]  # polylines [m]
     stations: tuple[StationSpec, ...] = ()
     machines: tuple[MachineSpec, ...] = ()
+    jobs: tuple[JobSpec, ...] = ()  # transport jobs (a schedule expanded), release order
     source: str = field(default="<dict>", compare=False)
+
+    @property
+    def has_jobs(self) -> bool:
+        """A production run: the robots carry the jobs (and park at their goals when idle)."""
+        return bool(self.jobs)
 
     def wall_polylines(self) -> list[tuple[Point, ...]]:
         """Every wall polyline, machine outlines closed, walls first [m]."""
@@ -183,6 +204,7 @@ Ident = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")]  # goes into bu
 MAX_DT_S = 1.0  # [s] a longer control period is not a control loop
 MAX_DURATION_S = 86_400.0  # [s] one day of sim time
 MAX_TICKS = 10_000_000  # duration / dt
+MAX_JOBS = 10_000  # transport jobs in one scenario
 
 
 class _Base(BaseModel):
@@ -202,7 +224,7 @@ class _RobotFile(_Base):
     id: Ident
     start: Point  # [m]
     heading: float  # [deg]
-    goal: Point | str  # [m], or a station id (version 2)
+    goal: Point | str | None = None  # [m], or a station id (version 2); optional with jobs (where it parks)
     max_speed: float = Field(gt=0)  # [m/s]
     max_turn_rate: float = Field(gt=0)  # [deg/s]
     max_accel: float | None = Field(None, gt=0)  # [m/s^2]
@@ -232,6 +254,36 @@ class _MachineFile(_Base):
     polygon: list[Point] = Field(min_length=3)  # [m], closed automatically
 
 
+class _JobFile(_Base):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True)
+
+    id: Ident
+    from_: Ident = Field(alias="from")  # station id
+    to: Ident  # station id
+    release: float = Field(0.0, ge=0)  # [s]
+    deadline: float = Field(gt=0)  # [s]
+    load_s: float = Field(0.0, ge=0, le=3600)  # [s]
+    unload_s: float = Field(0.0, ge=0, le=3600)  # [s]
+
+
+class _ScheduleFile(_Base):
+    """Jobs drawn deterministically: Poisson releases at ``rate_per_h`` from ``start``, ``from``
+    taken in turn from its list, ``to`` uniformly from its list, all from ``seed``."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True, populate_by_name=True)
+
+    rate_per_h: float = Field(gt=0, le=36_000)  # [jobs/h]
+    seed: int = Field(0, ge=0, lt=2**63)
+    from_: Ident | list[Ident] = Field(alias="from")  # station id(s), taken in turn
+    to: list[Ident] = Field(min_length=1)  # station ids, drawn uniformly
+    deadline_s: float = Field(gt=0)  # [s] after release
+    count: int = Field(ge=1, le=MAX_JOBS)
+    start: float = Field(0.0, ge=0)  # [s] the releases start after this
+    load_s: float = Field(0.0, ge=0, le=3600)  # [s]
+    unload_s: float = Field(0.0, ge=0, le=3600)  # [s]
+    prefix: Ident = "job"  # job ids are <prefix>01, <prefix>02, ...
+
+
 class _ScenarioFile(_Base):
     version: int
     name: str = Field(min_length=1)
@@ -246,6 +298,8 @@ class _ScenarioFile(_Base):
     walls: list[Annotated[list[Point], Field(min_length=2)]] | None = None
     stations: list[_StationFile] | None = None  # version 2
     machines: list[_MachineFile] | None = None  # version 2
+    jobs: list[_JobFile] | None = Field(None, max_length=MAX_JOBS)  # version 2
+    schedule: _ScheduleFile | None = None  # version 2: jobs generated instead of listed
 
 
 # --------------------------------------------------------------------------- errors
@@ -296,7 +350,10 @@ def _check(f: _ScenarioFile, source: str) -> None:
     _check_unique(source, [("stations", i, s.id) for i, s in enumerate(f.stations or [])])
     _check_unique(source, [("machines", i, m.id) for i, m in enumerate(f.machines or [])])
     stations = {s.id for s in f.stations or []}
+    _check_jobs(f, source, stations)
     for i, r in enumerate(f.robots):
+        if r.goal is None and not (f.jobs or f.schedule):
+            raise _fail(source, f"robots[{i}].goal", "required (only a scenario with jobs may leave it out)")
         if isinstance(r.goal, str) and r.goal not in stations:
             known = ", ".join(sorted(stations)) or "none"
             raise _fail(source, f"robots[{i}].goal", f"no station {r.goal!r} (stations: {known})")
@@ -307,9 +364,41 @@ def _check(f: _ScenarioFile, source: str) -> None:
         _check_obstacle(o, f"obstacles[{i}]", source)
 
 
+def _check_jobs(f: _ScenarioFile, source: str, stations: set[str]) -> None:
+    """Jobs name known, distinct stations and end after they start; a list or a schedule, not both."""
+    if f.jobs and f.schedule is not None:
+        raise _fail(source, "schedule", "give either jobs or a schedule, not both")
+    known = ", ".join(sorted(stations)) or "none"
+
+    def station(where: str, sid: str) -> None:
+        if sid not in stations:
+            raise _fail(source, where, f"no station {sid!r} (stations: {known})")
+
+    _check_unique(source, [("jobs", i, j.id) for i, j in enumerate(f.jobs or [])])
+    for i, j in enumerate(f.jobs or []):
+        station(f"jobs[{i}].from", j.from_)
+        station(f"jobs[{i}].to", j.to)
+        if j.from_ == j.to:
+            raise _fail(source, f"jobs[{i}].to", f"must differ from 'from' ({j.from_!r})")
+        if j.deadline <= j.release:
+            raise _fail(source, f"jobs[{i}].deadline", f"must be after its release ({j.release:g} s)")
+    if f.schedule is not None:
+        sched = f.schedule
+        froms = [sched.from_] if isinstance(sched.from_, str) else sched.from_
+        if not froms:
+            raise _fail(source, "schedule.from", "must name at least one station")
+        for k, sid in enumerate(froms):
+            station(f"schedule.from[{k}]" if isinstance(sched.from_, list) else "schedule.from", sid)
+        for k, sid in enumerate(sched.to):
+            station(f"schedule.to[{k}]", sid)
+        for sid in froms:
+            if not set(sched.to) - {sid}:
+                raise _fail(source, "schedule.to", f"must name a station other than 'from' {sid!r}")
+
+
 def _check_v1_only(f: _ScenarioFile, source: str) -> None:
-    """Version 1 files have no stations, machines, station goals or vehicle kinds."""
-    for name in ("stations", "machines"):
+    """Version 1 files have no stations, machines, jobs, station goals or vehicle kinds."""
+    for name in ("stations", "machines", "jobs", "schedule"):
         if getattr(f, name) is not None:
             raise _fail(source, name, "needs version: 2")
     for i, r in enumerate(f.robots):
@@ -347,11 +436,12 @@ def _check_obstacle(o: _ObstacleFile, here: str, source: str) -> None:
 
 def _robot_si(r: _RobotFile, stations: dict[str, StationSpec]) -> RobotSpec:
     station = stations[r.goal] if isinstance(r.goal, str) else None
+    goal = r.start if r.goal is None else r.goal  # with jobs: parks where it starts
     return RobotSpec(
         id=r.id,
         start=_pt(r.start),
         heading_rad=_deg_to_rad(r.heading),
-        goal=station.position if station is not None else _pt(r.goal),  # type: ignore[arg-type]
+        goal=station.position if station is not None else _pt(goal),  # type: ignore[arg-type]
         max_speed_mps=r.max_speed,
         max_turn_rate_radps=_deg_to_rad(r.max_turn_rate),
         max_accel_mps2=r.max_accel,
@@ -374,6 +464,31 @@ def _obstacle_si(o: _ObstacleFile) -> ObstacleSpec:
         kind=kind,
         route_known=known,
     )
+
+
+def _jobs_si(f: _ScenarioFile) -> tuple[JobSpec, ...]:
+    """The listed jobs, or the schedule's drawn, in release order (ties: file order)."""
+    if f.schedule is None:
+        jobs = [JobSpec(j.id, j.from_, j.to, j.release, j.deadline, j.load_s, j.unload_s) for j in f.jobs or []]
+        return tuple(sorted(jobs, key=lambda j: j.release_s))
+    return schedule_jobs(f.schedule)
+
+
+def schedule_jobs(sched: _ScheduleFile) -> tuple[JobSpec, ...]:
+    """The jobs a schedule stands for (see :class:`_ScheduleFile`); the same seed, the same jobs."""
+    rng = np.random.default_rng(sched.seed)
+    froms = [sched.from_] if isinstance(sched.from_, str) else list(sched.from_)
+    width = max(2, len(str(sched.count)))
+    t, out = sched.start, []
+    for k in range(sched.count):
+        t += float(rng.exponential(3600.0 / sched.rate_per_h))
+        src = froms[k % len(froms)]
+        choices = [s for s in sched.to if s != src]
+        dst = choices[int(rng.integers(len(choices)))]
+        release = round(t, 3)
+        out.append(JobSpec(f"{sched.prefix}{k + 1:0{width}d}", src, dst, release, round(release + sched.deadline_s, 3),
+                           sched.load_s, sched.unload_s))
+    return tuple(out)
 
 
 def _sonar_si(s: _SonarFile) -> SonarSpec:
@@ -419,6 +534,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         walls=tuple(tuple(_pt(p) for p in w) for w in (f.walls or [])),
         stations=stations,
         machines=tuple(MachineSpec(m.id, tuple(_pt(p) for p in m.polygon)) for m in f.machines or []),
+        jobs=_jobs_si(f),
         source=source,
     )
     _check_starts(scenario, source)
@@ -502,6 +618,9 @@ def scenario_to_yaml_dict(s: Scenario) -> dict:
         out["stations"] = [{"id": st.id, "kind": st.kind, "pose": [st.x, st.y, _rad_to_deg(st.heading_rad)]}
                            for st in s.stations]
         out["machines"] = [{"id": m.id, "polygon": [list(p) for p in m.polygon]} for m in s.machines]
+        if s.jobs:
+            out["jobs"] = [{"id": j.id, "from": j.from_station, "to": j.to_station, "release": j.release_s,
+                            "deadline": j.deadline_s, "load_s": j.load_s, "unload_s": j.unload_s} for j in s.jobs]
     return out
 
 

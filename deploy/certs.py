@@ -6,7 +6,7 @@ identity (``world``, ``workcell``, ``agent.<id>``, and ``hub`` for the harness's
 Zenoh config per identity, ``DIR/<identity>.json5``. The router's config (``world.json5`` in the
 three-terminal recipe, the hub's in ``deploy run``) carries the access-control lists: each
 identity may publish only its own keys (an agent only its robot's command and report, the
-workcell only subgoals, routes and TickDone, the world only states, scans, tracks and ticks)
+workcell only subgoals, routes, tasks and TickDone, the world only states, scans, tracks and ticks)
 and subscribe only to what it reads. Keys are EC P-256, valid 30 days, for ``localhost`` and
 127.0.0.1.
 
@@ -74,7 +74,7 @@ def _grants(cell: str, robots: Sequence[str]) -> dict[str, tuple[list[str], list
     out = {
         "world": ([every("state"), every("sonar"), tracks, tick, keys.WORLD.heartbeat_key(cell)],
                   [every("cmd"), done], keys.WORLD.alive_key(cell)),
-        "workcell": ([every("subgoal"), every("route"), done, keys.WORKCELL.heartbeat_key(cell)],
+        "workcell": ([every("subgoal"), every("route"), every("task"), done, keys.WORKCELL.heartbeat_key(cell)],
                      [every("report"), tracks, tick], keys.WORKCELL.alive_key(cell)),
         "hub": ([], [keys.cell_pattern(cell)], keys.alive_key(cell, "harness", "hub")),  # records, sends nothing
     }
@@ -82,7 +82,7 @@ def _grants(cell: str, robots: Sequence[str]) -> dict[str, tuple[list[str], list
         ident = keys.agent_identity(rid)
         mine = {topic: keys.robot_key(cell, rid, topic) for topic in keys.ROBOT_TOPICS}
         out[ident.name] = ([mine["cmd"], mine["report"], ident.heartbeat_key(cell)],
-                           [mine["state"], mine["sonar"], mine["subgoal"], mine["route"], tick, done,
+                           [mine["state"], mine["sonar"], mine["subgoal"], mine["route"], mine["task"], tick, done,
                             keys.WORKCELL.heartbeat_key(cell)],
                            ident.alive_key(cell))
     return out

@@ -36,6 +36,7 @@ from protocol.messages import (
     Route,
     SonarScan,
     Subgoal,
+    Task,
     Tick,
     TickDone,
     VelocityCommand,
@@ -113,7 +114,7 @@ def _message(rng: np.random.Generator) -> Message:
          "t_wall": _num(rng)}
     tick = int(rng.choice([0, 1, 2, 5, 10**6, 2**40]))
     rid = str(rng.choice(IDS[:3]))
-    kind = int(rng.integers(0, 11))
+    kind = int(rng.integers(0, 12))
     xy = (_num(rng), _num(rng))
     if kind == 0:
         return Tick(**h, tick=tick, dt_s=float(rng.choice([0.1, 1e-3, 5.0])), robots=(rid,),
@@ -124,7 +125,8 @@ def _message(rng: np.random.Generator) -> Message:
     if kind == 2:
         return SonarScan(**h, robot_id=rid, tick=tick, ranges=tuple(abs(_num(rng)) for _ in range(int(rng.integers(1, 40)))))
     if kind == 3:
-        return VelocityCommand(**h, robot_id=rid, tick=tick, v=_num(rng), omega=_num(rng))
+        return VelocityCommand(**h, robot_id=rid, tick=tick, v=_num(rng), omega=_num(rng),
+                               job=str(rng.choice(IDS)) if rng.random() < 0.5 else None, dock=bool(rng.integers(0, 2)))
     if kind == 4:
         return RobotReport(**h, robot_id=rid, tick=tick, x=xy[0], y=xy[1], theta=0.0, v=_num(rng), omega=0.0,
                            goal=xy, max_speed=abs(_num(rng)), max_turn_rate=1.0, radius=abs(_num(rng)))
@@ -142,7 +144,14 @@ def _message(rng: np.random.Generator) -> Message:
         return Route(**h, robot_id=rid, tick=tick, version=int(rng.integers(1, 2**31)), valid_from=abs(_num(rng)),
                      goal=xy, waypoints=pts)
     if kind == 8:
-        return TickDone(**h, tick=tick, subgoals={rid: int(rng.integers(0, 5))}, routes={rid: int(rng.integers(0, 5))})
+        return TickDone(**h, tick=tick, subgoals={rid: int(rng.integers(0, 5))}, routes={rid: int(rng.integers(0, 5))},
+                        tasks={rid: int(rng.integers(0, 5))})
+    if kind == 9:
+        park = rng.random() < 0.3
+        return Task(**h, robot_id=rid, tick=tick, task_id=int(rng.integers(1, 2**31)),
+                    kind="park" if park else str(rng.choice(["pickup", "dropoff"])),
+                    job_id=None if park else str(rng.choice(IDS)), station=None if park else str(rng.choice(IDS)),
+                    x=xy[0], y=xy[1], dwell_s=abs(_num(rng)))
     return Heartbeat(**h, role=str(rng.choice(["world", "agent", "workcell", "harness"])))
 
 

@@ -120,6 +120,50 @@ class Degraded(_Record):
     why: str
 
 
+class JobRecord(_Record):
+    """One transport job as the world saw it (times [s] are sim times; None: not yet)."""
+
+    id: str
+    from_station: str
+    to_station: str
+    release_s: float
+    deadline_s: float
+    load_s: float
+    unload_s: float
+    robot_id: str | None
+    t_start_s: float | None  # the robot's first tick on it
+    t_load_start_s: float | None
+    t_loaded_s: float | None
+    t_unload_start_s: float | None
+    t_delivered_s: float | None
+    lateness_s: float | None  # delivered - deadline (negative: early)
+    late: bool
+
+
+class FleetRobotRecord(_Record):
+    jobs: list[str]
+    delivered: int
+    utilisation: float  # share of its running ticks spent on a job
+    distance_m: float
+    dock_refused: int
+
+
+class Production(_Record):
+    """summary.json's production metrics (runs with transport jobs), from the world."""
+
+    released: int
+    completed: int
+    late: int
+    total: int
+    throughput_per_h: float | None  # completed jobs per hour of sim time
+    lateness_mean_s: float | None
+    lateness_max_s: float | None
+    tardiness_mean_s: float | None  # mean of max(0, lateness)
+    makespan_s: float | None  # sim time of the last delivery
+    robots: dict[str, FleetRobotRecord]
+    jobs: list[JobRecord]
+
+
 class Recording(_Record):
     path: str
     messages: int
@@ -171,6 +215,8 @@ class RunSummary(_Record):
     routes: list[RouteRecord] | None = None  # every route version the workcell planned
     route_stalls: dict[str, int] | None = None  # robot id -> stalls the workcell guided out of
     detours_sent: dict[str, int] | None = None
+    production: Production | None = None  # transport jobs: the world's account
+    dispatch: dict[str, Any] | None = None  # transport jobs: the workcell's assignments
     workcell_strategy: str | None = None
     ready_s: float | None = None  # [s] wall time until every process was up
     recording: Recording | None = None
@@ -220,7 +266,7 @@ def _workcell_fields(workcell: dict[str, Any] | None) -> dict[str, Any]:
     if workcell is None:
         return {}
     keys = ("min_collision_index", "data_age_s", "intervention_episodes", "subgoals_sent", "subgoals_by_obstacle",
-            "routes", "route_stalls", "detours_sent")
+            "routes", "route_stalls", "detours_sent", "dispatch")
     return {k: workcell.get(k) for k in keys}
 
 
@@ -264,7 +310,7 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         mode=options.get("mode"), planner=options.get("planner"), collision_monitor=options.get("collision_monitor"),
         workcell=options.get("workcell"),
         outcome=ws.get("outcome", "failed") if failure is None else "failed", failure=failure,
-        sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots),
+        sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots), production=ws.get("production"),
         interventions=sum(int(a.get("subgoals_applied", 0)) for a in agents.values()),
         ticks=world.get("ticks", ws.get("ticks")), late_commands=world.get("late_commands"),
         command_timeouts=world.get("command_timeouts"), workcell_degraded=world.get("workcell_degraded"),
@@ -294,6 +340,13 @@ def format_summary(s: RunSummary) -> str:
         f"collisions {len(s.collisions)}, interventions {s.interventions} subgoals applied "
         f"({s.intervention_ticks} ticks)",
     ]
+    p = s.production
+    if p is not None:
+        lines.append(f"  jobs: {p.completed}/{p.total} delivered, {p.late} late, throughput "
+                     f"{num(p.throughput_per_h, ' jobs/h', '.1f')}, lateness mean {num(p.lateness_mean_s, ' s', '.1f')} "
+                     f"max {num(p.lateness_max_s, ' s', '.1f')}, makespan {num(p.makespan_s, ' s', '.1f')}")
+        lines.append("  robots: " + ", ".join(f"{rid} {r.delivered} jobs, busy {100 * r.utilisation:.0f} %, "
+                                             f"{r.distance_m:.0f} m" for rid, r in p.robots.items()))
     if s.monitor_slow_ticks or s.monitor_stop_ticks:
         lines.append(f"  collision monitor: slowed the robot on {s.monitor_slow_ticks} ticks, "
                      f"stopped it on {s.monitor_stop_ticks}")

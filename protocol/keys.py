@@ -2,7 +2,7 @@
 
 Layout (``<cell>`` is the workcell name, ``<id>`` a robot id)::
 
-    fms/<cell>/robot/<id>/{state,sonar,cmd,report,subgoal,route}
+    fms/<cell>/robot/<id>/{state,sonar,cmd,report,subgoal,route,task}
     fms/<cell>/sim/{tick,tick_done,tracks}     (tracks: every moving obstacle of a tick)
     fms/<cell>/heartbeat/<role>/<id>
     fms/<cell>/alive/<role>/<id>        (liveliness tokens)
@@ -21,12 +21,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 ROOT = "fms"
-ROBOT_TOPICS = ("state", "sonar", "cmd", "report", "subgoal", "route")
+ROBOT_TOPICS = ("state", "sonar", "cmd", "report", "subgoal", "route", "task")
 SIM_TOPICS = ("tick", "tick_done", "tracks")
 ROLES = ("world", "agent", "workcell", "harness")
 _CHUNK = re.compile(r"^[A-Za-z0-9_.-]+$")
 
-RobotTopic = Literal["state", "sonar", "cmd", "report", "subgoal", "route"]
+RobotTopic = Literal["state", "sonar", "cmd", "report", "subgoal", "route", "task"]
 
 
 def _chunk(name: str, what: str) -> str:

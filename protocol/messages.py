@@ -71,6 +71,9 @@ class RobotState(Header):
     v: Finite  # [m/s]
     omega: Finite  # [rad/s]
     status: Literal["running", "reached", "collision", "timeout"] = "running"
+    cargo: Ident | None = None  # the job whose load is on board (production runs)
+    last_delivered: Ident | None = None  # the job this robot unloaded last
+    dock_s: NonNegFinite = 0.0  # [s] docked so far for the load or unload under way
 
 
 class SonarScan(Header):
@@ -93,6 +96,8 @@ class VelocityCommand(Header):
     subgoal: Point | None = None  # [m] the workcell subgoal applied this tick, if any
     planner: str = ""
     pattern: int | None = None  # SOM pattern the fuzzy planner classified, if any
+    job: Ident | None = None  # the transport job the robot works on (production runs)
+    dock: bool = False  # it stands at the job's station to load or unload it
 
 
 class RobotReport(Header):
@@ -113,6 +118,10 @@ class RobotReport(Header):
     max_accel: NonNegFinite | None = None  # [m/s^2], None = unlimited
     radius: NonNegFinite  # [m]
     route_version: Annotated[int, Field(ge=0)] = 0  # version of the route it follows (0 = none)
+    task_id: Annotated[int, Field(ge=0)] = 0  # the Task it holds (0 = none)
+    task_state: Literal["none", "driving", "docking", "done"] = "none"  # how far it is with it
+    cargo: Ident | None = None  # the job whose load is on board
+    last_delivered: Ident | None = None  # the job it unloaded last
 
 
 MAX_TRACKS = 256  # tracks in one ObstacleTracks message (a tick with more is sent in several)
@@ -202,6 +211,33 @@ class Route(Header):
     reason: Literal["plan", "replan", "stall"] = "plan"
 
 
+class Task(Header):
+    """Workcell -> agent over the wireless link: the robot's next leg of work.
+
+    ``pickup``: drive to the job's ``from`` station at (x, y) and dock there until the load is on
+    board; ``dropoff``: drive to its ``to`` station and dock until it is unloaded; ``park``: drive
+    to (x, y) and wait. The agent holds the newest ``task_id`` and says in its reports how far it
+    is; the workcell sends the task again until a report holds it, so a lost packet only delays it.
+    """
+
+    type: Literal["task"] = "task"
+    robot_id: Ident
+    tick: Annotated[int, Field(ge=0)] = 0  # the world tick it was assigned at
+    task_id: Annotated[int, Field(ge=1)]  # increases with every task for this robot
+    kind: Literal["pickup", "dropoff", "park"]
+    job_id: Ident | None = None  # pickup and dropoff: the job
+    station: Ident | None = None  # the station at (x, y), if any
+    x: Finite  # [m] where to go
+    y: Finite  # [m]
+    dwell_s: NonNegFinite = 0.0  # [s] how long the load or unload takes (the world decides when it is done)
+
+    @model_validator(mode="after")
+    def _job_legs(self) -> Task:
+        if self.kind != "park" and (self.job_id is None or self.station is None):
+            raise ValueError(f"a {self.kind} task needs job_id and station")
+        return self
+
+
 class TickDone(Header):
     """Workcell -> world (lockstep): the workcell has finished its work for this tick."""
 
@@ -209,6 +245,7 @@ class TickDone(Header):
     tick: Annotated[int, Field(ge=0)]
     subgoals: dict[Ident, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)  # sent this tick per robot
     routes: dict[Ident, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)  # sent this tick per robot
+    tasks: dict[Ident, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)  # sent this tick per robot
 
 
 class Heartbeat(Header):
@@ -219,8 +256,8 @@ class Heartbeat(Header):
     status: str = "ok"
 
 
-Message = (Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTracks | Subgoal | Route | TickDone
-           | Heartbeat)
+Message = (Tick | RobotState | SonarScan | VelocityCommand | RobotReport | ObstacleTracks | Subgoal | Route | Task
+           | TickDone | Heartbeat)
 MESSAGE_TYPES: tuple[type[Header], ...] = (
     Tick,
     RobotState,
@@ -230,6 +267,7 @@ MESSAGE_TYPES: tuple[type[Header], ...] = (
     ObstacleTracks,
     Subgoal,
     Route,
+    Task,
     TickDone,
     Heartbeat,
 )

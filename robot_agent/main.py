@@ -83,7 +83,8 @@ def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> Ag
                          workcell_id=args.workcell_id, bounds=scenario_bounds(scenario),
                          sonar_count=scenario.sonar.count, sonar_max_range_m=scenario.sonar.max_range_m,
                          sonar_min_range_m=scenario.sonar.min_range_m,
-                         collision_monitor=monitor_config(args))
+                         collision_monitor=monitor_config(args), production=scenario.has_jobs,
+                         goal_tolerance_m=scenario.goal_tolerance_m)
     return AgentNode(config, planner)
 
 

@@ -36,6 +36,7 @@ from protocol.messages import (
     Route,
     SonarScan,
     Subgoal,
+    Task,
     Tick,
     TickDone,
     VelocityCommand,
@@ -53,6 +54,9 @@ FUTURE_SLACK_S = 1.0  # [s] advice stamped later than the newest tick by more th
 MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
 TIME_TOL_S = 1e-9  # [s] sim times this close are equal
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
+DOCK_FRACTION = 0.6  # production: it docks this far inside the goal tolerance (and undocks outside it)
+APPROACH_DECEL_FRAC = 0.8  # production: it slows to stop at a station with this share of its deceleration
+APPROACH_DECEL_MPS2 = 0.5  # [m/s^2] its deceleration when the robot has no acceleration limit
 
 
 class PlannerLike(Protocol):
@@ -96,6 +100,8 @@ class AgentConfig:
     sonar_max_range_m: float = SonarSpec().max_range_m  # [m] a reading this far means nothing sensed
     sonar_min_range_m: float = SonarSpec().min_range_m  # [m] a reading this near means this near or nearer
     collision_monitor: MonitorConfig | None = field(default_factory=MonitorConfig)  # None: off
+    production: bool = False  # the scenario has transport jobs: it drives the workcell's tasks
+    goal_tolerance_m: float = 0.15  # [m] the world's: a station is reached (and docked at) within it
 
 
 @dataclass
@@ -116,6 +122,9 @@ class AgentCounters:
     link_silences: int = 0  # times the workcell fell silent (no heartbeat for LINK_SILENT_S)
     monitor_slow_ticks: int = 0  # ticks the collision monitor lowered the planner's speed
     monitor_stop_ticks: int = 0  # ticks it stopped the robot (turning in place still allowed)
+    tasks_received: int = 0
+    tasks_applied: int = 0  # task ids taken up
+    legs_done: int = 0  # tasks finished (loaded, unloaded, parked)
 
 
 class AgentNode:
@@ -138,10 +147,11 @@ class AgentNode:
         self.k_tick = keys.sim_key(config.cell, "tick")
         self.k_tick_done = keys.sim_key(config.cell, "tick_done")
         self.k_route = keys.robot_key(config.cell, rid, "route")
+        self.k_task = keys.robot_key(config.cell, rid, "task")
         self.k_beat = keys.WORKCELL.heartbeat_key(config.cell)  # the workcell is alive and reachable
         self._beat_at: float | None = None  # clock time of its last heartbeat
         self._silent = False
-        self.downlink: ImpairedLink[Subgoal | Route] = ImpairedLink(config.downlink, f"downlink/{rid}")
+        self.downlink: ImpairedLink[Subgoal | Route | Task] = ImpairedLink(config.downlink, f"downlink/{rid}")
         self.counters = AgentCounters()
         self.done = False
         self.world_gone = False  # ended because the world went away
@@ -155,6 +165,9 @@ class AgentNode:
         self._arrived_subgoals: dict[int, int] = {}  # tick -> subgoals that arrived (raw, pre-link)
         self._held: Subgoal | None = None
         self._route: RouteFollower | None = None
+        self._task: Task | None = None  # production: the leg it works on
+        self._task_state = "none"  # none | driving | docking | done
+        self._hold: tuple[float, float] | None = None  # production: where it waits with no leg to drive
         self._held_counted = False
         self._last_state_wall = 0.0  # [s] clock time of the last state (set by start)
         self._stopped_by_watchdog = False
@@ -165,7 +178,8 @@ class AgentNode:
 
     # -- node interface ---------------------------------------------------------------------
     def patterns(self) -> list[str]:
-        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_route, self.k_tick, self.k_tick_done, self.k_beat]
+        return [self.k_state, self.k_sonar, self.k_subgoal, self.k_route, self.k_task, self.k_tick, self.k_tick_done,
+                self.k_beat]
 
     def start(self, now: float) -> list[tuple[str, Message]]:
         self._last_state_wall = now
@@ -193,10 +207,13 @@ class AgentNode:
             self._receive_subgoal(msg, now)
         elif isinstance(msg, Route) and key == self.k_route:
             self._receive_route(msg, now)
+        elif isinstance(msg, Task) and key == self.k_task:
+            self.counters.tasks_received += 1
+            self._offer_downlink(msg, now)
         elif isinstance(msg, TickDone) and key == self.k_tick_done:
             self._workcell_done = max(self._workcell_done, msg.tick)
             rid = self.config.robot.id
-            self._expected_subgoals[msg.tick] = msg.subgoals.get(rid, 0) + msg.routes.get(rid, 0)
+            self._expected_subgoals[msg.tick] = msg.subgoals.get(rid, 0) + msg.routes.get(rid, 0) + msg.tasks.get(rid, 0)
         elif isinstance(msg, Heartbeat) and key == self.k_beat:
             if self._silent:
                 log.info("the workcell is heard again after %.1f s", now - (self._beat_at or now))
@@ -251,8 +268,8 @@ class AgentNode:
         self.counters.routes_received += 1
         self._offer_downlink(msg, now)
 
-    def _offer_downlink(self, msg: Subgoal | Route, now: float) -> None:
-        """A subgoal or route from the workcell enters the modem (from anyone else, or stamped
+    def _offer_downlink(self, msg: Subgoal | Route | Task, now: float) -> None:
+        """A subgoal, route or task from the workcell enters the modem (from anyone else, or stamped
         later than the newest tick plus FUTURE_SLACK_S: dropped and counted)."""
         if msg.sender != self.config.workcell_id:
             self.counters.subgoals_unknown_sender += 1
@@ -316,13 +333,17 @@ class AgentNode:
         running = state.status == "running"
         subgoal = self._held if running else None
         mode = "done" if not running else ("subgoal" if subgoal is not None else "goal")
+        goal = self._update_task(state) if self.config.production else robot.goal
+        task = self._task
         report = RobotReport(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
             robot_id=robot.id, tick=tick.tick, x=state.x, y=state.y, theta=state.theta,
-            v=state.v, omega=state.omega, goal=robot.goal, mode=mode,
+            v=state.v, omega=state.omega, goal=goal, mode=mode,
             max_speed=robot.max_speed_mps, max_turn_rate=robot.max_turn_rate_radps,
             max_accel=robot.max_accel_mps2, radius=robot.radius_m,
             route_version=self._route.version if self._route is not None else 0,
+            task_id=task.task_id if task is not None else 0, task_state=self._task_state,
+            cargo=state.cargo, last_delivered=state.last_delivered,
         )
         # the report first, and at once when the host can: the workcell plans on it while the planner runs
         out: list[tuple[str, Message]] = [(self.k_report, report)]
@@ -330,8 +351,10 @@ class AgentNode:
             self.emit(out)
             out = []
         ranges = np.asarray(self._scan.ranges, dtype=float)
-        if running:
-            v, omega, pattern, target = self._steer(state, ranges, subgoal, t)
+        if running and self._standing(state, goal, subgoal):
+            v, omega, pattern, target = 0.0, 0.0, None, None
+        elif running:
+            v, omega, pattern, target = self._steer(state, ranges, subgoal, t, goal)
             v, omega = self._guard(state, ranges, v, omega, t)
         else:
             v, omega, pattern, target = 0.0, 0.0, None, None
@@ -341,12 +364,56 @@ class AgentNode:
                 self.counters.subgoals_applied += 1
                 self._held_counted = True
         sg_point = target if subgoal is not None else None  # the subgoal, or the point a held plan steered at
-        return [*out, (self.k_cmd, self._command(tick.tick, v, omega, sg_point, pattern))]
+        cmd = self._command(tick.tick, v, omega, sg_point, pattern)
+        if self.config.production:
+            working = task is not None and task.kind != "park" and self._task_state != "done"
+            cmd = cmd.model_copy(update={"job": state.cargo or (task.job_id if working and task else None),
+                                         "dock": self._task_state == "docking"})
+        return [*out, (self.k_cmd, cmd)]
+
+    def _update_task(self, state: RobotState) -> tuple[float, float]:
+        """Production: how far the held task is, from the world's own word (the load on board,
+        the last one unloaded) and the distance to its station; the point to drive to (the task's,
+        or where it waits when it has none)."""
+        task, tol = self._task, self.config.goal_tolerance_m
+        if task is not None and self._task_state in ("driving", "docking"):
+            d = math.hypot(task.x - state.x, task.y - state.y)
+            if ((task.kind == "pickup" and state.cargo == task.job_id)
+                    or (task.kind == "dropoff" and state.last_delivered == task.job_id)
+                    or (task.kind == "park" and d <= DOCK_FRACTION * tol)):
+                self._task_state = "done"
+                self.counters.legs_done += 1
+                log.info("t=%.1f s: %s %s done", state.t_sim, task.kind, task.job_id or f"at {task.station or 'spot'}")
+            elif d <= DOCK_FRACTION * tol:
+                self._task_state = "docking"
+            elif d > tol:
+                self._task_state = "driving"
+        if task is not None and self._task_state in ("driving", "docking"):
+            self._hold = None
+            return (task.x, task.y)
+        if self._hold is None:
+            self._hold = (state.x, state.y)
+        return self._hold
+
+    def _standing(self, state: RobotState, goal: tuple[float, float], subgoal: Subgoal | None) -> bool:
+        """Production: docked, or waiting where it stopped with no advice to move: zero command."""
+        if not self.config.production:
+            return False
+        if self._task_state == "docking":
+            return True
+        waiting = self._task_state in ("none", "done") and subgoal is None
+        return waiting and math.hypot(goal[0] - state.x, goal[1] - state.y) <= self.config.goal_tolerance_m
 
     def _take_downlink(self, link_now: float, t: float) -> None:
         """Take what the modem delivers by now: the newest subgoal and the newest route version."""
         for m in self.downlink.due(link_now):
-            if isinstance(m, Route):
+            if isinstance(m, Task):
+                if self._task is None or m.task_id > self._task.task_id:
+                    self._task, self._task_state = m, "driving"
+                    self.counters.tasks_applied += 1
+                    log.info("t=%.1f s: task %d: %s %s at (%.2f, %.2f)", t, m.task_id, m.kind,
+                             m.job_id or m.station or "", m.x, m.y)
+            elif isinstance(m, Route):
                 if self._route is None or m.version > self._route.version:
                     self._route = RouteFollower.of(m, self.config.route_lookahead_m)
                     self.counters.routes_applied += 1
@@ -359,11 +426,14 @@ class AgentNode:
             self._held = None
 
     def _steer(self, state: RobotState, ranges: np.ndarray, subgoal: Subgoal | None,
-               t: float) -> tuple[float, float, int | None, tuple[float, float]]:
+               t: float, goal: tuple[float, float]) -> tuple[float, float, int | None, tuple[float, float]]:
         """The planner's command toward the subgoal (or along its plan), else along the held
-        route, else to the goal; and the point it steered at."""
+        route (if it leads to ``goal``), else to the goal; and the point it steered at."""
         robot = self.config.robot
-        goal_distance = math.hypot(robot.goal[0] - state.x, robot.goal[1] - state.y)
+        goal_distance = math.hypot(goal[0] - state.x, goal[1] - state.y)
+        route = self._route
+        if route is not None and self.config.production and not route.leads_to(goal):
+            route = None  # planned to an earlier leg's station
         cap = None
         if subgoal is not None and subgoal.has_plan:
             assert subgoal.plan_t0 is not None and subgoal.plan_dt is not None
@@ -371,21 +441,25 @@ class AgentNode:
                                       state.x, state.y, robot.max_speed_mps)
         elif subgoal is not None:
             target, cap = (subgoal.x, subgoal.y), subgoal.advised_speed
-        elif self._route is not None and t >= self._route.valid_from_s:
+        elif route is not None and t >= route.valid_from_s:
             # the route is advice like a subgoal: tracked crisply at top speed, the sonar avoidance
             # bending it and the braking and goal laws bounding the speed
-            target, goal_distance = self._route.target(state.x, state.y)
+            target, goal_distance = route.target(state.x, state.y)
             err = wrap_angle(math.atan2(target[1] - state.y, target[0] - state.x) - state.theta)
             # turn towards it before driving off: full speed within ROUTE_TURN_FIRST_RAD / 2, none beyond
             cap = robot.max_speed_mps * min(1.0, max(0.0, 2.0 - 2.0 * abs(err) / ROUTE_TURN_FIRST_RAD))
             self.counters.route_ticks += 1
         else:
-            target = robot.goal
+            target = goal
         out = self.planner.step(
             ranges, (state.x, state.y, state.theta), target,
             robot.max_speed_mps, robot.max_turn_rate_radps, speed_cap_mps=cap, goal_distance_m=goal_distance,
         )
-        return float(out.v_mps), float(out.omega_radps), out.pattern, (float(target[0]), float(target[1]))
+        v = float(out.v_mps)
+        if self.config.production:  # it must come to rest at the station, not pass it at the goal speed
+            decel = APPROACH_DECEL_FRAC * (robot.max_accel_mps2 or APPROACH_DECEL_MPS2)
+            v = min(v, math.sqrt(2.0 * decel * max(0.0, goal_distance - 0.5 * DOCK_FRACTION * self.config.goal_tolerance_m)))
+        return v, float(out.omega_radps), out.pattern, (float(target[0]), float(target[1]))
 
     def _guard(self, state: RobotState, ranges: np.ndarray, v: float, omega: float, t: float) -> tuple[float, float]:
         """The planner's command through the collision monitor (when on), counting what it did."""

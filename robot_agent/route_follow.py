@@ -31,6 +31,7 @@ class RouteFollower:
     waypoints: np.ndarray  # (N, 2) [m], start first, goal last
     valid_from_s: float  # [s] sim time from which it steers
     lookahead_m: float  # [m]
+    goal: tuple[float, float] | None = None  # [m] the goal it was planned to (the Route's)
     cum: np.ndarray = field(init=False)  # (N,) arc length [m]
     s_m: float = field(init=False, default=0.0)  # [m] progress along the route
 
@@ -41,7 +42,13 @@ class RouteFollower:
     @classmethod
     def of(cls, route, lookahead_m: float) -> RouteFollower:  # noqa: ANN001 - a protocol Route
         """From a ``Route`` message."""
-        return cls(route.version, np.array(route.waypoints, dtype=np.float64), route.valid_from, lookahead_m)
+        return cls(route.version, np.array(route.waypoints, dtype=np.float64), route.valid_from, lookahead_m,
+                   (float(route.goal[0]), float(route.goal[1])))
+
+    def leads_to(self, goal: tuple[float, float], tol_m: float = 1e-6) -> bool:
+        """Whether the route was planned to ``goal`` (a route to an earlier goal is not followed)."""
+        end = self.goal if self.goal is not None else (float(self.waypoints[-1, 0]), float(self.waypoints[-1, 1]))
+        return abs(end[0] - goal[0]) <= tol_m and abs(end[1] - goal[1]) <= tol_m
 
     @property
     def length_m(self) -> float:

@@ -6,15 +6,18 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
+import math
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
-from cell.routing import Layout
+from cell.routing import Layout, NoRouteError
 from cell.scenario import Scenario, load_scenario
 from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args, seed
 from protocol.errors import first_error
@@ -27,12 +30,14 @@ from protocol.session import (
     setup_logging,
 )
 from workcell_server.config import WorkcellConfigError, load_workcell_config
+from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
 from workcell_server.routes import RouteManager, check_routes, parking_layout
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
 from workcell_server.vo import VOConfig
 
 log = logging.getLogger("workcell_server")
+Point = tuple[float, float]
 KNOWLEDGE = ("tracks", "layout", "layout+routes")  # what the workcell knows of the cell
 DEFAULT_KNOWLEDGE = "layout+routes"
 
@@ -109,7 +114,26 @@ def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> Workce
     known = {o.id: o for o in cell.obstacles if o.route_known} if cell and args.workcell_knows == "layout+routes" else {}
     routes = build_routes(args, cell, known)
     planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known)
-    return WorkcellNode(node_conf, planner, routes=routes, known_routes=known)
+    dispatcher = Dispatcher(cell, travel_s=route_travel(routes)) if cell is not None and cell.has_jobs else None
+    return WorkcellNode(node_conf, planner, routes=routes, known_routes=known, dispatcher=dispatcher)
+
+
+def route_travel(routes: RouteManager | None) -> Callable[[Point, Point, FleetRobot], float]:
+    """Travel time [s] for the dispatcher's bids: route length through the layout (the straight
+    line without one, or where there is no route) over top speed; memoized on 1 cm."""
+    memo: dict[tuple, float] = {}
+
+    def travel(a: Point, b: Point, robot: FleetRobot) -> float:
+        key = (round(a[0], 2), round(a[1], 2), round(b[0], 2), round(b[1], 2), robot.radius_m)
+        if key not in memo:
+            length = math.dist(a, b)
+            if routes is not None:
+                with contextlib.suppress(NoRouteError):
+                    length = routes.route_from(a, b, robot.radius_m).length_m
+            memo[key] = length
+        return memo[key] / robot.max_speed_mps
+
+    return travel
 
 
 def report(node: WorkcellNode, transport: TransportCounters, strategy: str) -> dict[str, Any]:

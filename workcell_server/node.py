@@ -33,10 +33,12 @@ from protocol.messages import (
     RobotReport,
     Route,
     Subgoal,
+    Task,
     Tick,
     TickDone,
 )
 from workcell_server.collision_index import collision_index
+from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.episodes import EpisodeGrouper
 from workcell_server.routes import RobotSituation, RouteManager
 from workcell_server.views import Decision, MoverView, RobotView
@@ -82,8 +84,10 @@ class WorkcellNode:
     watch_liveliness = True  # to end when the world goes away
 
     def __init__(self, config: WorkcellNodeConfig, planner: Any | None, wall: Callable[[], float] = time.time,
-                 routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None) -> None:
+                 routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None,
+                 dispatcher: Dispatcher | None = None) -> None:
         self.config = config
+        self.dispatcher = dispatcher  # production: gives the robots their transport jobs, leg by leg
         self.planner = planner
         self.routes = routes  # None: the workcell does not know the layout (the paper's workcell)
         self.known_routes = known_routes or {}  # vehicles whose routes it knows: predicted along them
@@ -203,16 +207,27 @@ class WorkcellNode:
         out: list[tuple[str, Message]] = self._plan(t, tick) if self._robots else []
         if self.routes is not None and self._robots:
             out += self._guide(t, tick, {m.robot_id for _, m in out if isinstance(m, Subgoal)})
-        counts: dict[str, int] = {}
-        routes: dict[str, int] = {}
+        if self.dispatcher is not None and self._robots:
+            out += self._dispatch(t, tick)
+        counts: dict[type, dict[str, int]] = {Subgoal: {}, Route: {}, Task: {}}
         for _, m in out:
-            if isinstance(m, Subgoal):
-                counts[m.robot_id] = counts.get(m.robot_id, 0) + 1
-            elif isinstance(m, Route):
-                routes[m.robot_id] = routes.get(m.robot_id, 0) + 1
-        out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t,
-                                          t_wall=self._wall(), tick=tick.tick, subgoals=counts, routes=routes)))
+            per = counts[type(m)]
+            per[m.robot_id] = per.get(m.robot_id, 0) + 1
+        out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
+                                          tick=tick.tick, subgoals=counts[Subgoal], routes=counts[Route],
+                                          tasks=counts[Task])))
         return out
+
+    def _dispatch(self, t: float, tick: Tick) -> list[tuple[str, Message]]:
+        """The robots' next legs of work (new and not yet held ones) as Task messages."""
+        assert self.dispatcher is not None
+        fleet = [FleetRobot(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, task_id=r.task_id, task_state=r.task_state,
+                            cargo=r.cargo, last_delivered=r.last_delivered, max_speed_mps=r.max_speed,
+                            radius_m=r.radius, running=r.mode != "done") for r in self._robots.values()]
+        return [(keys.robot_key(self.config.cell, o.robot_id, "task"), Task(
+            sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=o.robot_id,
+            tick=tick.tick, task_id=o.task_id, kind=o.kind, job_id=o.job_id, station=o.station, x=o.x, y=o.y,
+            dwell_s=o.dwell_s)) for o in self.dispatcher.update(t, fleet)]
 
     def _guide(self, t: float, tick: Tick, advised: set[str]) -> list[tuple[str, Message]]:
         """Routes to (re)send and detours for stalled robots (the layout-aware workcell)."""
@@ -346,6 +361,7 @@ class WorkcellNode:
             "routes": None if self.routes is None else [p.as_dict() for p in self.routes.plans],
             "route_stalls": None if self.routes is None else dict(self.routes.stalls),
             "detours_sent": None if self.routes is None else dict(self.detours),
+            "dispatch": None if self.dispatcher is None else self.dispatcher.as_dict(),
         }
 
 

@@ -238,7 +238,8 @@ class WorldNode:
             s = states[rid]
             out.append((self._k_state[rid], RobotState(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
-                x=s.x, y=s.y, theta=s.theta, v=s.v, omega=s.omega, status=s.status)))
+                x=s.x, y=s.y, theta=s.theta, v=s.v, omega=s.omega, status=s.status, cargo=s.cargo,
+                last_delivered=s.last_delivered, dock_s=s.dock_s)))
             out.append((self._k_sonar[rid], SonarScan(
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, robot_id=rid, tick=k,
                 ranges=tuple(float(r) for r in w.sonar(rid)))))
@@ -262,15 +263,15 @@ class WorldNode:
         for rid in self.robot_ids:
             msg = self._commands.get(rid)
             if msg is not None and msg.tick == k:
-                commands[rid] = Command(msg.v, msg.omega, msg.subgoal)
+                commands[rid] = Command(msg.v, msg.omega, msg.subgoal, msg.job, msg.dock)
                 self._cmd_at[rid] = now
             else:
                 self.late_commands += 1
                 prev = self._last[rid]
                 if now - self._cmd_at.get(rid, now) > self.config.command_timeout_s:
                     self.command_timeouts += prev.v_mps > 0.0  # counted once per stop
-                    prev = Command(0.0, 0.0)  # fail safe: no commands, no motion
-                commands[rid] = Command(prev.v_mps, prev.omega_radps, None)
+                    prev = Command(0.0, 0.0, job=prev.job)  # fail safe: no commands, no motion
+                commands[rid] = Command(prev.v_mps, prev.omega_radps, None, prev.job, prev.dock)
         self._last = commands
         for ev in self.world.step(commands):
             log.info("t=%.1f s: %s %s%s at (%.2f, %.2f)", ev.t, ev.robot_id, ev.kind,

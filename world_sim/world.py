@@ -22,6 +22,7 @@ from cell.geometry import point_segment_distances, unicycle_step
 from cell.motion import obstacle_state
 from cell.routing import route_lengths
 from cell.scenario import Scenario
+from world_sim.docking import JobBook
 from world_sim.kinematics import clip_command
 from world_sim.recorder import TrajectoryRecorder
 from world_sim.sonar import add_noise, cast_ring
@@ -48,6 +49,8 @@ class Command:
     v_mps: float
     omega_radps: float
     subgoal: tuple[float, float] | None = None
+    job: str | None = None  # the transport job the robot works on
+    dock: bool = False  # it stands at that job's station to load or unload
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,9 @@ class RobotTruth:
     v: float  # [m/s]
     omega: float  # [rad/s]
     status: str
+    cargo: str | None = None  # the job on board
+    last_delivered: str | None = None
+    dock_s: float = 0.0  # [s] docked so far for the load or unload under way
 
 
 @dataclass(frozen=True)
@@ -80,7 +86,7 @@ class Event:
     """Something that happened to a robot at time ``t`` [s] at ``(x, y)`` [m]."""
 
     t: float
-    kind: str  # 'collision' | 'reached' | 'timeout'
+    kind: str  # 'collision' | 'reached' | 'timeout' | 'loaded' | 'delivered' (other_id: the job)
     robot_id: str
     other_id: str | None
     x: float
@@ -125,6 +131,7 @@ class World:
         self._reached_t: list[float | None] = [None] * n
         self.tick = 0
         self._routes_m: list[float | None] | None = None
+        self.jobs = JobBook(scenario) if scenario.has_jobs else None  # production: the loads and their times
         self._refresh()
 
     # ------------------------------------------------------------------ state
@@ -141,6 +148,7 @@ class World:
 
     def robot_states(self) -> dict[str, RobotTruth]:
         """Ground truth of every robot, keyed by id."""
+        jobs = self.jobs
         return {
             r.id: RobotTruth(
                 r.id,
@@ -148,6 +156,7 @@ class World:
                 float(self._v[i]),
                 float(self._omega[i]),
                 self._status[i],
+                *((jobs.cargo(r.id), jobs.last_delivered(r.id), jobs.docked_s(r.id)) if jobs is not None else ()),
             )  # fmt: skip
             for i, r in enumerate(self._robots)
         }
@@ -285,13 +294,16 @@ class World:
                 if k is not None and running[k] and self._status[k] == "running":
                     self._status[k] = "collision"
                     events.append(self._event("collision", k, r.id))
-        for i, r in enumerate(self._robots):
-            if self._status[i] == "running" and math.dist(self._pose[i, :2], r.goal) <= (
-                self.scenario.goal_tolerance_m
-            ):
-                self._status[i] = "reached"
-                self._reached_t[i] = self.t
-                events.append(self._event("reached", i, None))
+        if self.jobs is not None:
+            events += self._jobs_step(running)
+        else:
+            for i, r in enumerate(self._robots):
+                if self._status[i] == "running" and math.dist(self._pose[i, :2], r.goal) <= (
+                    self.scenario.goal_tolerance_m
+                ):
+                    self._status[i] = "reached"
+                    self._reached_t[i] = self.t
+                    events.append(self._event("reached", i, None))
         if self.t >= self.scenario.duration_s - TIME_TOL_S:
             for i in range(len(self._robots)):
                 if self._status[i] == "running":
@@ -301,6 +313,27 @@ class World:
             if self._status[i] in ("collision", "reached"):
                 self._v[i] = self._omega[i] = 0.0
         self._refresh()
+        return events
+
+    def _jobs_step(self, running: list[bool]) -> list[Event]:
+        """Loads and unloads of this tick; once every job is delivered the run is over and
+        every robot still running has done its part (reached)."""
+        assert self.jobs is not None
+        events = []
+        for i, r in enumerate(self._robots):
+            cmd = self._cmd[i]
+            if not running[i] or self._status[i] != "running" or cmd is None:
+                continue
+            x, y, _ = self._pose[i]
+            for kind, job in self.jobs.step(self.t, self._dt, r.id, float(x), float(y), float(self._v[i]),
+                                            cmd.job, cmd.dock):
+                events.append(self._event(kind, i, job))
+        if self.jobs.all_delivered:
+            for i in range(len(self._robots)):
+                if self._status[i] == "running":
+                    self._status[i] = "reached"
+                    self._reached_t[i] = self.t
+                    events.append(self._event("reached", i, None))
         return events
 
     def _refresh_obstacles_only(self) -> None:
@@ -361,4 +394,7 @@ class World:
             outcome = "running"
         else:
             outcome = "timeout"
-        return {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
+        out = {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
+        if self.jobs is not None:
+            out["production"] = self.jobs.summary(self.t, {r.id: float(self._path_m[i]) for i, r in enumerate(self._robots)})
+        return out

@@ -21,6 +21,7 @@ from protocol.messages import (
     Route,
     SonarScan,
     Subgoal,
+    Task,
     Tick,
     TickDone,
     VelocityCommand,
@@ -61,9 +62,14 @@ STRATEGIES = {
                      goal=st.tuples(finite, finite), waypoints=st.lists(st.tuples(finite, finite), min_size=2,
                                                                         max_size=40).map(tuple),
                      reason=st.sampled_from(["plan", "replan", "stall"])),
+    Task: st.builds(Task, **header, robot_id=ident, tick=tick, task_id=st.integers(1, 2**31),
+                    kind=st.just("park"), x=finite, y=finite, dwell_s=nonneg) | st.builds(
+        Task, **header, robot_id=ident, tick=tick, task_id=st.integers(1, 2**31),
+        kind=st.sampled_from(["pickup", "dropoff"]), job_id=ident, station=ident, x=finite, y=finite, dwell_s=nonneg),
     TickDone: st.builds(TickDone, **header, tick=tick,
                         subgoals=st.dictionaries(ident, st.integers(0, 9), max_size=3),
-                        routes=st.dictionaries(ident, st.integers(0, 9), max_size=3)),
+                        routes=st.dictionaries(ident, st.integers(0, 9), max_size=3),
+                        tasks=st.dictionaries(ident, st.integers(0, 9), max_size=3)),
     Heartbeat: st.builds(Heartbeat, **header, role=st.sampled_from(["world", "agent", "workcell", "harness"]),
                          status=st.text(max_size=10)),
 }
