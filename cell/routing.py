@@ -281,6 +281,35 @@ def route_lengths(scenario: Scenario) -> list[float | None]:
     return out
 
 
+def job_cycle_times(scenario: Scenario) -> dict[str, list[float | None]]:
+    """Per robot, each job's cycle with the floor to itself [s]: the shortest route from its
+    ``from`` to its ``to`` station and back (margin 0) at top speed, plus load and unload; None
+    where there is no route. ``robots x 3600 / mean cycle`` bounds the fleet's throughput."""
+    layout = Layout.from_scenario(scenario) if scenario.walls or scenario.machines else None
+    where = {st.id: st.position for st in scenario.stations}
+    memo: dict[tuple[str, str, float], float | None] = {}
+
+    def length(a: str, b: str, radius: float) -> float | None:
+        if (a, b, radius) not in memo:
+            try:
+                memo[(a, b, radius)] = (math.dist(where[a], where[b]) if layout is None
+                                        else shortest_route_length(layout, where[a], where[b], radius))
+            except NoRouteError:
+                memo[(a, b, radius)] = None
+        return memo[(a, b, radius)]
+
+    out: dict[str, list[float | None]] = {}
+    for r in scenario.robots:
+        cycles: list[float | None] = []
+        for j in scenario.jobs:
+            there, back = length(j.from_station, j.to_station, r.radius_m), length(j.to_station, j.from_station,
+                                                                                   r.radius_m)
+            cycles.append(None if there is None or back is None
+                          else (there + back) / r.max_speed_mps + j.load_s + j.unload_s)
+        out[r.id] = cycles
+    return out
+
+
 def free_reach(layout: Layout, start: Sequence[float], end: Sequence[float], clearance_m: float,
                steps: int = 16) -> tuple[float, float] | None:
     """The farthest point of the segment start -> end that a disc of radius ``clearance_m`` can

@@ -57,6 +57,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
     spec = spec_from_args(args, scenario_arg)
+    if scenario.has_jobs and not spec.workcell:
+        print(f"deploy: {scenario.name}: its transport jobs are dispatched by the workcell: "
+              "it cannot run with --no-workcell", file=sys.stderr)
+        return EXIT_USAGE
     try:
         check_routes(scenario)  # a goal no robot can reach is a bad scenario, whoever drives
     except NoRouteError as exc:

@@ -155,7 +155,9 @@ class Production(_Record):
     completed: int
     late: int
     total: int
-    throughput_per_h: float | None  # completed jobs per hour of sim time
+    throughput_per_h: float | None  # jobs delivered per hour up to the last delivery (the run's end if not all)
+    throughput_bound_per_h: float | None = None  # each robot back to back with the floor to itself
+    throughput_ratio: float | None = None  # throughput / bound
     lateness_mean_s: float | None
     lateness_max_s: float | None
     tardiness_mean_s: float | None  # mean of max(0, lateness)
@@ -343,7 +345,8 @@ def format_summary(s: RunSummary) -> str:
     p = s.production
     if p is not None:
         lines.append(f"  jobs: {p.completed}/{p.total} delivered, {p.late} late, throughput "
-                     f"{num(p.throughput_per_h, ' jobs/h', '.1f')}, lateness mean {num(p.lateness_mean_s, ' s', '.1f')} "
+                     f"{num(p.throughput_per_h, ' jobs/h', '.1f')} ({num(p.throughput_ratio, '', '.2f')} of "
+                     f"{num(p.throughput_bound_per_h, '', '.0f')} with the floor to itself), lateness mean {num(p.lateness_mean_s, ' s', '.1f')} "
                      f"max {num(p.lateness_max_s, ' s', '.1f')}, makespan {num(p.makespan_s, ' s', '.1f')}")
         lines.append("  robots: " + ", ".join(f"{rid} {r.delivered} jobs, busy {100 * r.utilisation:.0f} %, "
                                              f"{r.distance_m:.0f} m" for rid, r in p.robots.items()))

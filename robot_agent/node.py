@@ -391,7 +391,7 @@ class AgentNode:
         if task is not None and self._task_state in ("driving", "docking"):
             self._hold = None
             return (task.x, task.y)
-        if self._hold is None:
+        if self._hold is None or self._held is not None:  # advice moves it (out of a robot's way): it waits there
             self._hold = (state.x, state.y)
         return self._hold
 

@@ -38,6 +38,7 @@ from protocol.messages import (
     TickDone,
 )
 from workcell_server.collision_index import collision_index
+from workcell_server.deadlock import DeadlockGuard
 from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.episodes import EpisodeGrouper
 from workcell_server.routes import RobotSituation, RouteManager
@@ -88,6 +89,12 @@ class WorkcellNode:
                  dispatcher: Dispatcher | None = None) -> None:
         self.config = config
         self.dispatcher = dispatcher  # production: gives the robots their transport jobs, leg by leg
+        self.deadlocks: DeadlockGuard | None = None  # production: robots that block each other
+        if dispatcher is not None:
+            layout = routes.layout if routes is not None else None
+            self.deadlocks = DeadlockGuard(None if layout is None else (
+                lambda a, b, r: free_reach(layout, a, b, r + SUBGOAL_CLEARANCE_M)))
+        self._yielding: dict[str, float] = {}  # robot id -> sim time its yield ends (no other advice till then)
         self.planner = planner
         self.routes = routes  # None: the workcell does not know the layout (the paper's workcell)
         self.known_routes = known_routes or {}  # vehicles whose routes it knows: predicted along them
@@ -224,10 +231,18 @@ class WorkcellNode:
         fleet = [FleetRobot(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, task_id=r.task_id, task_state=r.task_state,
                             cargo=r.cargo, last_delivered=r.last_delivered, max_speed_mps=r.max_speed,
                             radius_m=r.radius, running=r.mode != "done") for r in self._robots.values()]
-        return [(keys.robot_key(self.config.cell, o.robot_id, "task"), Task(
+        out: list[tuple[str, Message]] = [(keys.robot_key(self.config.cell, o.robot_id, "task"), Task(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=o.robot_id,
             tick=tick.tick, task_id=o.task_id, kind=o.kind, job_id=o.job_id, station=o.station, x=o.x, y=o.y,
             dwell_s=o.dwell_s)) for o in self.dispatcher.update(t, fleet)]
+        assert self.deadlocks is not None
+        for y in self.deadlocks.update(t, fleet):
+            self._yielding[y.robot_id] = y.valid_until_s
+            out.append((keys.robot_key(self.config.cell, y.robot_id, "subgoal"), Subgoal(
+                sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=y.robot_id,
+                tick=tick.tick, x=y.x, y=y.y, advised_speed=y.advised_speed_mps, valid_until=y.valid_until_s,
+                target_id=y.other_id)))
+        return out
 
     def _guide(self, t: float, tick: Tick, advised: set[str]) -> list[tuple[str, Message]]:
         """Routes to (re)send and detours for stalled robots (the layout-aware workcell)."""
@@ -278,7 +293,8 @@ class WorkcellNode:
             rep = self._robots[d.robot_id]
             subgoal = d.subgoal if self.routes is None or d.subgoal is None else free_reach(
                 self.routes.layout, (rep.x, rep.y), d.subgoal, rep.radius + SUBGOAL_CLEARANCE_M)
-            fire = d.triggered and subgoal is not None and rep.mode != "done"
+            yielding = self._yielding.get(d.robot_id, -math.inf) > t  # stepping aside for another robot
+            fire = d.triggered and subgoal is not None and rep.mode != "done" and not yielding
             if fire:
                 self._record_episode(t, d.robot_id, d.target_id, d.c_now.get(d.target_id) if d.target_id else None)
             elif self._triggered.get(d.robot_id, False):
@@ -361,7 +377,8 @@ class WorkcellNode:
             "routes": None if self.routes is None else [p.as_dict() for p in self.routes.plans],
             "route_stalls": None if self.routes is None else dict(self.routes.stalls),
             "detours_sent": None if self.routes is None else dict(self.detours),
-            "dispatch": None if self.dispatcher is None else self.dispatcher.as_dict(),
+            "dispatch": None if self.dispatcher is None else {**self.dispatcher.as_dict(),
+                                                              **(self.deadlocks.as_dict() if self.deadlocks else {})},
         }
 
 

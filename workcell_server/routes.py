@@ -44,6 +44,18 @@ def check_routes(cell: Scenario, layout: Layout | None = None, margin_m: float =
         except NoRouteError:
             raise NoRouteError(f"robot {r.id}: no route from its start ({r.start[0]:g}, {r.start[1]:g}) "
                                f"to its goal {goal} in {cell.name}") from None
+    if not cell.jobs or not cell.robots:
+        return
+    r = max(cell.robots, key=lambda rb: rb.radius_m)  # the widest robot: where it passes, all do
+    stations = {st.id: st.position for st in cell.stations}
+    legs = dict.fromkeys([("start", j.from_station) for j in cell.jobs] + [(j.from_station, j.to_station) for j in cell.jobs])
+    for a, b in legs:
+        here = r.start if a == "start" else stations[a]
+        try:
+            plan_route(layout, here, stations[b], r.radius_m, margin_m)
+        except NoRouteError:
+            where = f"robot {r.id}'s start" if a == "start" else f"station {a}"
+            raise NoRouteError(f"jobs: no route from {where} to station {b} in {cell.name}") from None
 
 
 @dataclass(frozen=True)

@@ -144,17 +144,23 @@ class JobBook:
         book.delivered += 1
         return [("delivered", spec.id)]
 
-    def summary(self, t_end_s: float, path_m: dict[str, float]) -> dict:
-        """Production metrics at sim time ``t_end_s``: the jobs, totals and each robot's share."""
+    def summary(self, t_end_s: float, path_m: dict[str, float], bound_per_h: float | None = None) -> dict:
+        """Production metrics at sim time ``t_end_s``: the jobs, totals and each robot's share;
+        throughput is jobs delivered per hour up to the last delivery (the run's end when none
+        is), next to ``bound_per_h``, the fleet's with the floor to itself."""
         records = [j.record(t_end_s) for j in self.jobs.values()]
         done = [r for r in records if r["t_delivered_s"] is not None]
         lateness = [r["lateness_s"] for r in done]
+        span = t_end_s if len(done) < len(records) else max(r["t_delivered_s"] for r in done)
+        throughput = len(done) * 3600.0 / span if span > 0 else None
         return {
             "released": sum(r["release_s"] <= t_end_s + TIME_TOL_S for r in records),
             "completed": len(done),
             "late": sum(r["late"] for r in records),
             "total": len(records),
-            "throughput_per_h": len(done) * 3600.0 / t_end_s if t_end_s > 0 else None,
+            "throughput_per_h": throughput,
+            "throughput_bound_per_h": bound_per_h,
+            "throughput_ratio": throughput / bound_per_h if throughput is not None and bound_per_h else None,
             "lateness_mean_s": sum(lateness) / len(lateness) if lateness else None,
             "lateness_max_s": max(lateness) if lateness else None,
             "tardiness_mean_s": sum(max(0.0, x) for x in lateness) / len(lateness) if lateness else None,

@@ -20,7 +20,7 @@ import numpy as np
 
 from cell.geometry import point_segment_distances, unicycle_step
 from cell.motion import obstacle_state
-from cell.routing import route_lengths
+from cell.routing import job_cycle_times, route_lengths
 from cell.scenario import Scenario
 from world_sim.docking import JobBook
 from world_sim.kinematics import clip_command
@@ -132,6 +132,7 @@ class World:
         self.tick = 0
         self._routes_m: list[float | None] | None = None
         self.jobs = JobBook(scenario) if scenario.has_jobs else None  # production: the loads and their times
+        self._bound_per_h: float | None = None
         self._refresh()
 
     # ------------------------------------------------------------------ state
@@ -396,5 +397,17 @@ class World:
             outcome = "timeout"
         out = {"ticks": self.tick, "sim_time_s": self.t, "outcome": outcome, "robots": robots}
         if self.jobs is not None:
-            out["production"] = self.jobs.summary(self.t, {r.id: float(self._path_m[i]) for i, r in enumerate(self._robots)})
+            out["production"] = self.jobs.summary(self.t, {r.id: float(self._path_m[i]) for i, r in enumerate(self._robots)},
+                                                  self._throughput_bound())
         return out
+
+    def _throughput_bound(self) -> float | None:
+        """[jobs/h] each robot doing jobs back to back with the floor to itself (``job_cycle_times``)."""
+        if self._bound_per_h is None and self.jobs is not None:
+            total = 0.0
+            for cycles in job_cycle_times(self.scenario).values():
+                if not cycles or None in cycles:
+                    return None
+                total += 3600.0 * len(cycles) / sum(c for c in cycles if c is not None)
+            self._bound_per_h = total
+        return self._bound_per_h

@@ -212,3 +212,53 @@ def test_a_binary_file_is_a_clear_error(tmp_path) -> None:
     bad.write_bytes(b"\x00\x01\xff\xfe")
     with pytest.raises(ScenarioError, match=r"bin\.yaml: not a UTF-8 text file"):
         load_scenario(bad)
+
+
+def _jobs() -> dict:
+    d = _v2()
+    d["stations"].append({"id": "M2", "kind": "machine", "pose": [2.0, 6.0, 0.0]})
+    d["robots"][0].pop("goal")
+    d["jobs"] = [{"id": "j2", "from": "S0", "to": "M2", "release": 5, "deadline": 50, "load_s": 2, "unload_s": 3},
+                 {"id": "j1", "from": "S0", "to": "M1", "deadline": 40}]
+    return d
+
+
+def test_jobs_need_no_goal_and_come_in_release_order() -> None:
+    s = scenario_from_dict(_jobs())
+    assert s.has_jobs and s.robots[0].goal == s.robots[0].start  # it parks where it starts
+    assert [(j.id, j.release_s, j.load_s, j.unload_s) for j in s.jobs] == [("j1", 0.0, 0.0, 0.0), ("j2", 5.0, 2.0, 3.0)]
+    assert scenario_from_dict(scenario_to_yaml_dict(s)) == s
+
+
+def test_a_schedule_is_drawn_the_same_every_time() -> None:
+    d = _jobs()
+    d.pop("jobs")
+    d["schedule"] = {"rate_per_h": 120, "seed": 3, "from": "S0", "to": ["M1", "M2"], "deadline_s": 100, "count": 12,
+                     "load_s": 4}
+    a, b = scenario_from_dict(d), scenario_from_dict(copy.deepcopy(d))
+    assert a.jobs == b.jobs and len(a.jobs) == 12 and a.jobs[0].id == "job01"
+    releases = [j.release_s for j in a.jobs]
+    assert releases == sorted(releases) and releases[0] > 0
+    assert 3600 / 120 * 0.4 < releases[-1] / 12 < 3600 / 120 * 2  # about one every 30 s
+    assert {j.to_station for j in a.jobs} == {"M1", "M2"} and all(j.deadline_s == pytest.approx(j.release_s + 100)
+                                                                 for j in a.jobs)
+    d["schedule"]["seed"] = 4
+    assert scenario_from_dict(d).jobs != a.jobs
+
+
+@pytest.mark.parametrize(("mutate", "message"), [
+    (lambda d: d["jobs"][0].update(to="M9"), "jobs[0].to: no station 'M9'"),
+    (lambda d: d["jobs"][0].update({"from": "M2"}), "jobs[0].to: must differ from 'from'"),
+    (lambda d: d["jobs"][0].update(deadline=5), "jobs[0].deadline: must be after its release"),
+    (lambda d: d["jobs"][1].update(id="j2"), "jobs[1].id: duplicate id 'j2'"),
+    (lambda d: d["jobs"][0].update(load_s=-1), "jobs[0].load_s:"),
+    (lambda d: d.update(schedule={"rate_per_h": 1, "from": "S0", "to": ["M1"], "deadline_s": 9, "count": 1}),
+     "schedule: give either jobs or a schedule"),
+    (lambda d: (d.pop("jobs"), d.update(schedule={"rate_per_h": 1, "from": "S0", "to": ["S0"], "deadline_s": 9,
+                                                   "count": 1})), "schedule.to: must name a station other than"),
+    (lambda d: d.pop("jobs"), "robots[0].goal: required (only a scenario with jobs"),
+])
+def test_job_errors_name_the_field(tmp_path, mutate, message) -> None:
+    d = _jobs()
+    mutate(d)
+    assert message in _error(d, tmp_path)
