@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -41,6 +41,7 @@ __all__ = [
     "scenario_bounds",
     "scenario_from_dict",
     "scenario_to_yaml_dict",
+    "with_fleet",
 ]
 
 SCHEMA_VERSION = 2  # newest file version; version 1 files load unchanged
@@ -561,6 +562,37 @@ def _check_starts(s: Scenario, source: str) -> None:
         for other in s.robots[:i]:
             if math.dist(r.start, other.start) <= r.radius_m + other.radius_m:
                 raise _fail(source, where, f"robot {r.id} starts touching robot {other.id}")
+
+
+def with_fleet(s: Scenario, n: int) -> Scenario:
+    """``s`` with a fleet of ``n`` robots: its first ``n``, or all of them and more of the first
+    one's kind (ids ``amr<k>``), each starting and parking at a depot station no robot starts at,
+    in station order.
+
+    Raises:
+        ScenarioError: ``n`` < 1, or more robots than the scenario has robots and free depots.
+    """
+    where = f"{s.source}: fleet"
+    if n < 1:
+        raise ScenarioError(f"{where}: must be >= 1, got {n}")
+    robots = list(s.robots[:n])
+    taken = {r.start for r in s.robots}
+    free = [st for st in s.stations if st.kind == "depot" and st.position not in taken]
+    ids = {r.id for r in s.robots} | {o.id for o in s.obstacles}
+    if n > len(s.robots) + len(free):
+        raise ScenarioError(f"{s.source}: {n} robots do not fit: {len(s.robots)} robots and {len(free)} free depot "
+                            "stations to start more at")
+    k = len(robots)
+    for st in free[: n - len(robots)]:
+        k += 1
+        while f"amr{k}" in ids:
+            k += 1
+        ids.add(f"amr{k}")
+        robots.append(replace(s.robots[0], id=f"amr{k}", start=st.position, heading_rad=st.heading_rad,
+                              goal=st.position, goal_station=None))
+    out = replace(s, robots=tuple(robots))
+    _check_starts(out, s.source)
+    return out
 
 
 def scenario_to_yaml_dict(s: Scenario) -> dict:

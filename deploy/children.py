@@ -57,6 +57,11 @@ class RunSpec:
                 "horizon": self.horizon}
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    return _horizon(text)
+
+
 def _horizon(text: str) -> int:
     try:
         value = int(text)
@@ -89,6 +94,9 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=seed, default=None, help="run seed (default: the scenario's)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
     p.add_argument("--cell", type=name, default="cell1", help="workcell name used in every key")
+    p.add_argument("--fleet", type=positive_int, default=None, metavar="N",
+                   help="run with N robots: the scenario's first N, or more of its first robot's kind at its free "
+                        "depot stations (written to <out>/scenario.yaml, which every process loads)")
     p.add_argument("--no-map", action="store_true", help="skip drawing map.png")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
     add_link_args(p)

@@ -17,8 +17,16 @@ import threading
 import time
 from pathlib import Path
 
+import yaml
+
 from cell.routing import NoRouteError
-from cell.scenario import ScenarioError, list_scenarios, load_scenario
+from cell.scenario import (
+    ScenarioError,
+    list_scenarios,
+    load_scenario,
+    scenario_to_yaml_dict,
+    with_fleet,
+)
 from deploy.certs import add_certs_parser, cmd_certs
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
@@ -56,6 +64,20 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
+    if args.fleet is not None:  # the processes load the fleet's scenario from the run folder
+        try:
+            scenario = with_fleet(scenario, args.fleet)
+            out.mkdir(parents=True, exist_ok=True)
+            path = out / "scenario.yaml"
+            path.write_text(yaml.safe_dump(scenario_to_yaml_dict(scenario), sort_keys=False))
+        except ScenarioError as exc:
+            print(f"deploy: --fleet {args.fleet}: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        except OSError as exc:
+            print(f"deploy: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
+            return EXIT_USAGE
+        scenario = load_scenario(path)
+        scenario_arg = str(path.resolve())
     spec = spec_from_args(args, scenario_arg)
     if scenario.has_jobs and not spec.workcell:
         print(f"deploy: {scenario.name}: its transport jobs are dispatched by the workcell: "

@@ -59,18 +59,20 @@ class Job:
     loss: float | None
     seed: int
     duration_s: float
+    fleet: int | None = None  # robots (deploy run --fleet), None: the scenario's
 
     @property
     def run_id(self) -> str:
-        """``<scenario>__<variant>__<lat..._loss... | nolink>__s<seed>``: the run's folder name."""
+        """``<scenario>__<variant>__<lat..._loss... | nolink>__s<seed>[__f<fleet>]``: the run's folder name."""
         link = "nolink" if self.latency_ms is None else f"lat{self.latency_ms:g}_loss{self.loss:g}"
-        return f"{self.scenario}__{self.variant.name}__{link}__s{self.seed}"
+        fleet = "" if self.fleet is None else f"__f{self.fleet}"
+        return f"{self.scenario}__{self.variant.name}__{link}__s{self.seed}{fleet}"
 
     def params(self) -> dict[str, Any]:
         """The run's parameters, as params.json and the PARAM_COLUMNS of results.csv hold them."""
         return {"run_id": self.run_id, "variant": self.variant.name, "scenario": self.scenario, "seed": self.seed,
                 "latency_ms": self.latency_ms, "loss": self.loss, "link_used": self.variant.uses_link,
-                "agent_planner": self.variant.agent, "workcell_strategy": self.variant.strategy}
+                "agent_planner": self.variant.agent, "workcell_strategy": self.variant.strategy, "fleet": self.fleet}
 
     def argv(self, out: Path, record: str | None, maps: bool) -> list[str]:
         """``python -m deploy run ...`` for this job, built with the run parser itself."""
@@ -78,7 +80,7 @@ class Job:
         flags = child_argv(run_parser(), scenario=self.scenario_arg, planner=self.variant.agent, seed=self.seed,
                            out=out, quiet=True, latency_ms=self.latency_ms or 0.0, loss=self.loss or 0.0,
                            no_workcell=strategy is None, workcell_strategy=strategy or DEFAULT_STRATEGY,
-                           no_map=not maps, record=out / record if record else None)
+                           no_map=not maps, record=out / record if record else None, fleet=self.fleet)
         return [sys.executable, "-m", "deploy", "run", *flags]
 
 
@@ -107,17 +109,18 @@ def resolve_targets(target: str, out: Path) -> list[tuple[str, str, float]]:
 
 
 def plan_jobs(targets: Sequence[tuple[str, str, float]], variants: Sequence[Variant], latencies: Sequence[float],
-              losses: Sequence[float], seeds: Iterable[int]) -> list[Job]:
-    """Every combination; a variant without a link runs once per scenario and seed."""
+              losses: Sequence[float], seeds: Iterable[int], fleets: Sequence[int | None] = (None,)) -> list[Job]:
+    """Every combination; a variant without a link runs once per scenario, seed and fleet size."""
     jobs: dict[str, Job] = {}
     seeds = list(seeds)
     for name, arg, duration in targets:
-        for v in variants:
-            links = [(lat, loss) for lat in latencies for loss in losses] if v.uses_link else [(None, None)]
-            for lat, loss in links:
-                for seed in seeds:
-                    job = Job(name, arg, v, lat, loss, seed, duration)
-                    jobs.setdefault(job.run_id, job)
+        for fleet in fleets:
+            for v in variants:
+                links = [(lat, loss) for lat in latencies for loss in losses] if v.uses_link else [(None, None)]
+                for lat, loss in links:
+                    for seed in seeds:
+                        job = Job(name, arg, v, lat, loss, seed, duration, fleet)
+                        jobs.setdefault(job.run_id, job)
     return list(jobs.values())
 
 

@@ -19,7 +19,7 @@ from typing import Any
 from deploy.summary import RunSummary
 
 PARAM_COLUMNS = ("run_id", "variant", "scenario", "seed", "latency_ms", "loss", "link_used",
-                 "agent_planner", "workcell_strategy")
+                 "agent_planner", "workcell_strategy", "fleet")
 DERIVED_COLUMNS = ("reached", "collided", "n_collisions")
 
 

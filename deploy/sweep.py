@@ -59,6 +59,7 @@ from deploy.sweep_plots import write_plots
 from protocol.cli import EXIT_USAGE
 
 MAX_JOBS = 8
+FLEET_PLOT = "production.png"
 
 
 @dataclass
@@ -75,7 +76,8 @@ class SweepResult:
 
 def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequence[float], losses: Sequence[float],
           seeds: int, jobs: int = 1, record: str | None = None, maps: bool = False, retry_failed: bool = False,
-          progress: bool = True, cluster: ClusterSpec | None = None) -> SweepResult:
+          progress: bool = True, cluster: ClusterSpec | None = None,
+          fleets: Sequence[int | None] = (None,)) -> SweepResult:
     """Run the sweep (see the module docstring), on ``cluster`` if given (then ``jobs`` is not used).
 
     Raises:
@@ -86,7 +88,7 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
         out = out.absolute()  # the workers' runs write into it: the same path on every machine
     out.mkdir(parents=True, exist_ok=True)
     targets = resolve_targets(target, out)
-    planned = plan_jobs(targets, variants, latencies, losses, range(seeds))
+    planned = plan_jobs(targets, variants, latencies, losses, range(seeds), fleets)
     todo = [j for j in planned if run_state(out / "runs" / j.run_id, retry_failed) == "todo"]
     bar = functools.partial(tqdm, total=len(todo), desc=f"sweep {target}", unit="run", file=sys.stderr,
                             disable=not progress, dynamic_ncols=True)
@@ -98,6 +100,10 @@ def sweep(target: str, out: Path, variants: Sequence[Variant], latencies: Sequen
     results = write_results(rows, out / "results.csv")
 
     plots = write_plots(rows, out)
+    if any(r.get("production.total") for r in rows):  # transport jobs: throughput and lateness
+        from deploy.fleet_plot import write_fleet_plot  # matplotlib: only when drawing
+
+        plots.append(write_fleet_plot(rows, out / FLEET_PLOT))
     return SweepResult(len(planned), len(planned) - len(todo), outcomes, results, plots, interrupted)
 
 
@@ -161,6 +167,9 @@ def add_sweep_parser(sub: Any) -> None:
     s.add_argument("--out", type=Path, required=True, help="sweep folder (runs/, results.csv, plots)")
     s.add_argument("--record", nargs="?", const="bus.mcap", default=None, metavar="NAME.mcap",
                    help="record each run's bus into runs/<run-id>/NAME.mcap (default name bus.mcap)")
+    s.add_argument("--fleet", default=None, metavar="N,M,...",
+                   help="comma-separated fleet sizes (deploy run --fleet); with transport jobs the sweep also "
+                        "draws production.png: throughput and lateness against fleet size and link")
     s.add_argument("--maps", action="store_true", help="draw map.png for every run")
     s.add_argument("--retry-failed", action="store_true", help="redo runs whose outcome is failed")
 
@@ -190,6 +199,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             raise ValueError(f"--seeds must be >= 1 and --jobs in 1..{MAX_JOBS}")
         if not variants:
             raise ValueError("--planners: name at least one variant")
+        fleets: list[int | None] = [None]
+        if args.fleet is not None:
+            sizes = parse_floats(args.fleet, "--fleet")
+            if any(n < 1 or n != int(n) for n in sizes):
+                raise ValueError(f"--fleet: expected whole numbers >= 1, got {args.fleet!r}")
+            fleets = [int(n) for n in dict.fromkeys(sizes)]
         cluster = None
         if args.cluster is not None:
             if args.jobs is not None:
@@ -198,7 +213,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             require_distributed()
         result = sweep(args.target, args.out, variants, latencies, losses, args.seeds, jobs, args.record,
                        args.maps, args.retry_failed, progress=not os.environ.get("DEPLOY_NO_PROGRESS"),
-                       cluster=cluster)
+                       cluster=cluster, fleets=fleets)
     except (ScenarioError, ValueError) as exc:
         print(f"deploy sweep: {exc}", file=sys.stderr)
         return EXIT_USAGE

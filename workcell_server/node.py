@@ -293,7 +293,8 @@ class WorkcellNode:
             rep = self._robots[d.robot_id]
             subgoal = d.subgoal if self.routes is None or d.subgoal is None else free_reach(
                 self.routes.layout, (rep.x, rep.y), d.subgoal, rep.radius + SUBGOAL_CLEARANCE_M)
-            yielding = self._yielding.get(d.robot_id, -math.inf) > t  # stepping aside for another robot
+            # stepping aside for another robot: no advice about robots meanwhile (vehicles still count)
+            yielding = self._yielding.get(d.robot_id, -math.inf) > t and d.target_id in self._robots
             fire = d.triggered and subgoal is not None and rep.mode != "done" and not yielding
             if fire:
                 self._record_episode(t, d.robot_id, d.target_id, d.c_now.get(d.target_id) if d.target_id else None)

@@ -3,12 +3,12 @@
 # among two AGVs on known routes, a forklift and two people.
 #
 #   y [m]  0.0-4.0 south aisle (agv1) | 4.0-5.8 row A (m1-m4) | 5.8-10.2 main aisle (ports on both
-#          sides, y = 6.5 and 9.5) | 10.2-12.0 row B (m5-m8) | 12.0-16.0 north aisle (parking, agv1)
-#   x [m]  0.0-6.0 set-up bay (ports at the west wall, parking along the north wall) | machines at
+#          sides, y = 6.5 and 9.5) | 10.2-12.0 row B (m5-m8) | 12.0-16.0 north aisle (agv1, operator2)
+#   x [m]  0.0-6.0 set-up bay (ports at the west wall, parking either side of the main aisle) | machines at
 #          6-9, 11-14, 16-19, 21-24 | cross aisles X1 9-11 (forklift), X2 14-16, X3 19-21 | 24-28 east aisle
 #
 # Each job: drive to a set-up port (empty), load 5 s, carry it to the machine's load port, unload 5 s.
-# The robots park along the north wall when they have nothing to do.
+# The robots park in the set-up bay when they have nothing to do.
 version: 2
 name: shop_floor_fleet
 description: >-
@@ -38,15 +38,16 @@ stations:            # pose: [x, y, heading]: [m, m, deg]
   - {id: m6_port, kind: machine, pose: [12.5, 9.5, 90]}
   - {id: m7_port, kind: machine, pose: [17.5, 9.5, 90]}
   - {id: m8_port, kind: machine, pose: [22.5, 9.5, 90]}
-  # parking along the north wall (kind depot): the robots' park places, and room for a fleet of 8
-  - {id: park1, kind: depot, pose: [1.0, 15.0, 270]}
-  - {id: park2, kind: depot, pose: [2.0, 15.0, 270]}
-  - {id: park3, kind: depot, pose: [3.0, 15.0, 270]}
-  - {id: park4, kind: depot, pose: [4.0, 15.0, 270]}
-  - {id: park5, kind: depot, pose: [5.0, 15.0, 270]}
-  - {id: park6, kind: depot, pose: [6.0, 15.0, 270]}
-  - {id: park7, kind: depot, pose: [7.0, 15.0, 270]}
-  - {id: park8, kind: depot, pose: [8.0, 15.0, 270]}
+  # parking in the set-up bay, beside the main aisle's mouth (kind depot): the robots' park places,
+  # four north of the aisle and four south of it (room for a fleet of 8)
+  - {id: park1, kind: depot, pose: [1.5, 11.4, 270]}
+  - {id: park2, kind: depot, pose: [2.5, 11.4, 270]}
+  - {id: park3, kind: depot, pose: [3.5, 11.4, 270]}
+  - {id: park4, kind: depot, pose: [4.5, 11.4, 270]}
+  - {id: park5, kind: depot, pose: [1.5, 4.6, 90]}
+  - {id: park6, kind: depot, pose: [2.5, 4.6, 90]}
+  - {id: park7, kind: depot, pose: [3.5, 4.6, 90]}
+  - {id: park8, kind: depot, pose: [4.5, 4.6, 90]}
 machines:            # closed polygons [m]
   - {id: m1, polygon: [[6.0, 4.0], [9.0, 4.0], [9.0, 5.8], [6.0, 5.8]]}        # CNC mill
   - {id: m2, polygon: [[11.0, 4.0], [14.0, 4.0], [14.0, 5.8], [11.0, 5.8]]}    # lathe
@@ -57,10 +58,10 @@ machines:            # closed polygons [m]
   - {id: m7, polygon: [[16.0, 10.2], [19.0, 10.2], [19.0, 12.0], [16.0, 12.0]]} # laser cutter
   - {id: m8, polygon: [[21.0, 10.2], [24.0, 10.2], [24.0, 12.0], [21.0, 12.0]]} # bending
 robots:              # goal left out: each parks where it starts when it has no job
-  - {id: amr1, start: [1.0, 15.0], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
-  - {id: amr2, start: [2.0, 15.0], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
-  - {id: amr3, start: [3.0, 15.0], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
-  - {id: amr4, start: [4.0, 15.0], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr1, start: [1.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr2, start: [2.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr3, start: [3.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr4, start: [4.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
 schedule:            # 24 jobs, Poisson releases at 360/h (one every 10 s on average), the same every run
   rate_per_h: 360
   seed: 7

@@ -50,7 +50,7 @@ def test_earliest_deadline_first_to_the_lowest_finish_bid() -> None:
 def test_the_next_leg_only_once_the_load_is_on_board_then_parking() -> None:
     s = _floor([_job("j1", "setup_a", "m1_port", 0, 100)])
     fleet = Dispatcher(s)
-    (pick,) = fleet.update(0.0, [_robot("amr1", 1.0, 15.0), _robot("amr2", 2.0, 15.0, task_id=0)])
+    (pick,) = fleet.update(0.0, [_robot("amr1", 1.5, 11.4), _robot("amr2", 2.5, 11.4, task_id=0)])
     rid = pick.robot_id
     holding = dict(task_id=pick.task_id, task_state="docking")
     assert fleet.update(5.0, [_robot(rid, 1.0, 9.0, t=5.0, **holding)]) == []  # docked, still loading
@@ -59,30 +59,30 @@ def test_the_next_leg_only_once_the_load_is_on_board_then_parking() -> None:
     assert (drop.x, drop.y) == (7.5, 6.5)
     done = _robot(rid, 7.5, 6.5, t=40.0, task_id=drop.task_id, task_state="done", last_delivered="j1")
     (park,) = fleet.update(40.0, [done])
-    assert fleet.job_state("j1") == "delivered" and park.kind == "park" and (park.x, park.y) == (1.0, 15.0)
+    assert fleet.job_state("j1") == "delivered" and park.kind == "park" and (park.x, park.y) == (1.5, 11.4)
 
 
 def test_a_station_is_bound_to_one_job_at_a_time() -> None:
     s = _floor([_job("a", "setup_a", "m1_port", 0, 100), _job("b", "setup_a", "m2_port", 0, 110)])
     fleet = Dispatcher(s)
-    orders = fleet.update(0.0, [_robot("amr1", 1.0, 15.0), _robot("amr2", 2.0, 15.0)])
+    orders = fleet.update(0.0, [_robot("amr1", 1.5, 11.4), _robot("amr2", 2.5, 11.4)])
     assert [o.job_id for o in orders] == ["a"] and fleet.job_state("b") == "queued"  # setup_a is a's
     rid = orders[0].robot_id
     other = "amr2" if rid == "amr1" else "amr1"
     loaded = _robot(rid, 1.5, 9.0, t=9.0, task_id=orders[0].task_id, task_state="done", cargo="a")
-    assert [o.job_id for o in fleet.update(9.0, [loaded, _robot(other, 2.0, 15.0, t=9.0)])] == ["a"]  # dropoff only
+    assert [o.job_id for o in fleet.update(9.0, [loaded, _robot(other, 2.5, 11.4, t=9.0)])] == ["a"]  # dropoff only
     away = _robot(rid, 4.0, 8.0, t=12.0, task_id=orders[0].task_id + 1, task_state="driving", cargo="a")
-    (b,) = fleet.update(12.0, [away, _robot(other, 2.0, 15.0, t=12.0)])  # 3 m off the port: setup_a is free
+    (b,) = fleet.update(12.0, [away, _robot(other, 2.5, 11.4, t=12.0)])  # 3 m off the port: setup_a is free
     assert (b.robot_id, b.job_id) == (other, "b")
 
 
 def test_a_robot_that_stops_gives_its_job_back_and_a_silent_one_gets_none() -> None:
     s = _floor([_job("j1", "setup_a", "m1_port", 0, 100)])
     fleet = Dispatcher(s)
-    (o,) = fleet.update(0.0, [_robot("amr1", 1.0, 15.0), _robot("amr2", 2.0, 15.0, t=-10.0)])  # amr2 unheard 10 s
+    (o,) = fleet.update(0.0, [_robot("amr1", 1.5, 11.4), _robot("amr2", 2.5, 11.4, t=-10.0)])  # amr2 unheard 10 s
     assert o.robot_id == "amr1"
-    (again,) = fleet.update(1.0, [_robot("amr1", 1.0, 14.0, t=1.0, task_id=o.task_id, task_state="driving",
-                                         running=False), _robot("amr2", 2.0, 15.0, t=1.0)])
+    (again,) = fleet.update(1.0, [_robot("amr1", 1.5, 11.0, t=1.0, task_id=o.task_id, task_state="driving",
+                                         running=False), _robot("amr2", 2.5, 11.4, t=1.0)])
     assert fleet.stats.returned == 1 and (again.robot_id, again.job_id) == ("amr2", "j1")
 
 
