@@ -122,6 +122,8 @@ class DeadlockGuard:
         while h.samples and h.samples[0][0] < t - cfg.window_s - 1e-9:
             h.samples.popleft()
         if not r.running or r.task_state != "driving" or t < h.quiet_until_s:
+            h.samples.clear()  # the window starts when it drives (standing parked is not being blocked)
+            h.samples.append((t, r.x, r.y))
             return False
         t0 = h.samples[0][0]
         moved = max(math.hypot(x - r.x, y - r.y) for _, x, y in h.samples)
