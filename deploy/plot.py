@@ -33,6 +33,13 @@ def _f(text: str) -> float:
     return float(text) if text not in ("", None) else math.nan
 
 
+def draw_walls(ax: Any, scenario: Scenario) -> None:
+    """The scenario's wall polylines on ``ax``, dark and thick."""
+    for wall in scenario.walls:
+        xs, ys = zip(*wall, strict=True)
+        ax.plot(xs, ys, color="0.2", lw=2.5, solid_capstyle="round")
+
+
 def draw_layout(ax: Any, scenario: Scenario) -> list[Any]:
     """Machine blocks (filled grey, with their id) and stations (a triangle along the docked
     heading, with its id) on ``ax``; returns the machine patches, one per machine in order."""
@@ -105,9 +112,7 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
             subgoal_pts[r["id"]].append((t, x, y, _f(r["subgoal_x"])))
     shop = bool(scenario.machines or scenario.stations)  # a busy layout: the legend goes outside
     fig, ax = plt.subplots(figsize=(10.5, 7.0) if shop else (7.5, 7.5), dpi=110)
-    for wall in scenario.walls:
-        xs, ys = zip(*wall, strict=True)
-        ax.plot(xs, ys, color="0.2", lw=2.5, solid_capstyle="round")
+    draw_walls(ax, scenario)
     draw_layout(ax, scenario)
     draw_routes(ax, scenario, routes)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
