@@ -90,6 +90,8 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario>-<time>)")
     p.add_argument("--cell", type=name, default="cell1", help="workcell name used in every key")
     p.add_argument("--no-map", action="store_true", help="skip drawing map.png")
+    p.add_argument("--animate", nargs="?", const="", default=None, metavar="PATH",
+                   help="write an animation of the run: <out>/run.gif, or PATH (.gif, or .mp4 with ffmpeg)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
     add_link_args(p)
     return p

@@ -3,6 +3,7 @@
     python -m deploy run table1                      # the paper's Table I, all three processes
     python -m deploy run u_trap --no-workcell --planner fuzzy --out runs/u
     python -m deploy run table1 --workcell-strategy vo --record runs/vo.mcap   # VO baseline, recorded
+    python -m deploy run shop_floor --animate --out runs/sf                   # + runs/sf/run.gif
     python -m deploy replay runs/vo.mcap --out runs/vo-replay                  # map.png from the recording
     python -m deploy sweep table1 --latency-ms 0,200 --loss 0,0.1 --seeds 3 --jobs 2 --out runs/sw
     python -m deploy report runs/sw                                            # runs/sw/report.md
@@ -18,7 +19,8 @@ import time
 from pathlib import Path
 
 from cell.routing import NoRouteError
-from cell.scenario import ScenarioError, list_scenarios, load_scenario
+from cell.scenario import Scenario, ScenarioError, list_scenarios, load_scenario
+from deploy.animate import animation_path, check_animation_path
 from deploy.certs import add_certs_parser, cmd_certs
 from deploy.children import add_run_args, spec_from_args
 from deploy.harness import RunOptions, run
@@ -57,6 +59,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
     spec = spec_from_args(args, scenario_arg)
+    animation = animation_path(args.animate, out)
+    if animation is not None:
+        try:
+            check_animation_path(animation)  # before the run, not after it
+        except ValueError as exc:
+            print(f"deploy run: --animate {exc}", file=sys.stderr)
+            return EXIT_USAGE
     try:
         check_routes(scenario)  # a goal no robot can reach is a bad scenario, whoever drives
     except NoRouteError as exc:
@@ -82,13 +91,34 @@ def cmd_run(args: argparse.Namespace) -> int:
                  collisions=[c.model_dump() for c in summary.collisions],
                  episodes=[e.model_dump() for e in summary.intervention_episodes or []],
                  routes=[r.model_dump() for r in summary.routes or []])
+    if animation is not None and (out / "trajectory.csv").exists():
+        animation = _animate(scenario, out / "trajectory.csv", animation)
     print(format_summary(summary))
-    print(f"  results in {out}/ (summary.json, trajectory.csv{', map.png' if not args.no_map else ''}, logs/)")
+    print(results_line(out, drew_map=not args.no_map, animation=animation))
     if result.recording is not None:
         print(f"  recorded {result.recording['messages']} messages to {args.record}")
     if result.failure == "interrupted":
         return 130
     return result.exit_code if result.failure is None else EXIT_FAILED
+
+
+def results_line(out: Path, drew_map: bool, animation: Path | None) -> str:
+    """The line that says where a run's files are; an animation outside ``out`` by its full path."""
+    files = ["summary.json", "trajectory.csv", *(["map.png"] if drew_map else [])]
+    if animation is not None:
+        files.append(animation.name if animation.parent == out else str(animation))
+    return f"  results in {out}/ ({', '.join(files)}, logs/)"
+
+
+def _animate(scenario: Scenario, trajectory: Path, path: Path) -> Path | None:
+    """Write the run's animation; a failure is reported in one line (the run's result stands)."""
+    from deploy.animate import animate_run  # matplotlib: only when drawing
+
+    try:
+        return animate_run(scenario, read_trajectory(trajectory), path)
+    except (OSError, ValueError) as exc:
+        print(f"deploy run: --animate: {exc}", file=sys.stderr)
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:
