@@ -96,7 +96,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(format_summary(summary))
     print(results_line(out, drew_map=not args.no_map, animation=animation))
     if result.recording is not None:
-        print(f"  recorded {result.recording['messages']} messages to {args.record}")
+        print(f"  recorded {result.recording['messages']} messages to {args.record} "
+              f"(+ {result.recording.get('scene_updates', 0)} Foxglove scene updates on /scene)")
     if result.failure == "interrupted":
         return 130
     return result.exit_code if result.failure is None else EXIT_FAILED

@@ -11,6 +11,11 @@ infinity, so such a value is written as ``null`` and the schema says ``number | 
 +inf"); :func:`read_recording` turns it back into ``inf``. The run's scenario goes in as the
 attachment ``scenario.yaml``; run options and message counts go in as metadata.
 
+For Foxglove's 3D panel the recorder also writes ``foxglove.SceneUpdate`` messages
+(``deploy.scene``): the static floor once on ``/scene/floor``, then one update per world tick on
+``/scene`` (robots, vehicles, routes, subgoals and plans), logged at the tick's sim time. They
+are not bus messages: :func:`read_recording` counts them and leaves them out of ``messages``.
+
     rec = BusRecorder("runs/t1/bus.mcap", scenario, {"planner": "fuzzy"}); rec.attach(hub, "cell1")
     ...; rec.close()                                    # -> {"messages": 2631, "by_type": {...}}
     recording = read_recording("runs/t1/bus.mcap")     # scenario, messages (key, message)
@@ -37,6 +42,14 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from cell.scenario import Scenario, scenario_from_dict, scenario_to_yaml_dict
+from deploy.scene import (
+    FLOOR_TOPIC,
+    SCENE_SCHEMA_NAME,
+    SCENE_TOPIC,
+    SceneBuilder,
+    floor_update,
+    scene_schema,
+)
 from protocol import keys
 from protocol.codec import ProtocolError, decode
 from protocol.messages import MESSAGE_TYPES, CollisionIndex, Header, Message
@@ -135,6 +148,13 @@ class BusRecorder:
             schema_name(m), SCHEMA_ENCODING, json.dumps(message_schema(m), allow_nan=False).encode())
             for m in MESSAGE_TYPES}
         self._channels: dict[str, int] = {}
+        scene = self._writer.register_schema(SCENE_SCHEMA_NAME, SCHEMA_ENCODING, json.dumps(scene_schema()).encode())
+        self._scene_channel = self._writer.register_channel(SCENE_TOPIC, MESSAGE_ENCODING, scene)
+        floor = self._writer.register_channel(FLOOR_TOPIC, MESSAGE_ENCODING, scene)
+        self._writer.add_message(floor, 0, json.dumps(floor_update(scenario), allow_nan=False).encode(), 0)
+        self._scene = SceneBuilder(scenario)
+        self.scene_updates = 1  # the floor's, and one per tick on /scene
+        self.scene_skipped = 0  # messages or updates the scene could not use (logged)
         now = time.time_ns()
         text = yaml.safe_dump(scenario_to_yaml_dict(scenario), sort_keys=False).encode()
         self._writer.add_attachment(now, 0, SCENARIO_ATTACHMENT, "application/yaml", text)
@@ -171,6 +191,25 @@ class BusRecorder:
         wall_ns = round(msg.t_wall * NS_PER_S) if msg.t_wall > 0 else t_ns
         self._writer.add_message(channel, t_ns, to_json(msg), wall_ns, sequence=msg.seq)
         self.counts[type(msg).__name__] += 1
+        try:
+            updates = self._scene.add(msg)
+        except Exception as exc:  # noqa: BLE001 - the picture must never stop the recording
+            self.scene_skipped += 1
+            log.warning("recorder: no scene update from %s on %s: %s", type(msg).__name__, key, exc)
+            return
+        self._write_scene(updates)
+
+    def _write_scene(self, updates: list[tuple[float, dict[str, Any]]]) -> None:
+        for t_s, update in updates:
+            try:
+                data = json.dumps(update, allow_nan=False).encode()
+            except ValueError as exc:  # a non-finite number: skip this frame, keep recording
+                self.scene_skipped += 1
+                log.warning("recorder: scene update at t=%.2f s not written: %s", t_s, exc)
+                continue
+            t_ns = round(t_s * NS_PER_S)
+            self._writer.add_message(self._scene_channel, t_ns, data, t_ns, sequence=self.scene_updates)
+            self.scene_updates += 1
 
     def _drain(self) -> None:
         while (item := self._queue.get()) is not None:
@@ -183,9 +222,12 @@ class BusRecorder:
             self._subscriber = None
         self._queue.put(None)
         self._thread.join()
+        self._write_scene(self._scene.flush())
         stats = {"path": str(self.path), "messages": sum(self.counts.values()), "bad_messages": self.bad,
-                 "by_type": dict(sorted(self.counts.items()))}
+                 "by_type": dict(sorted(self.counts.items())), "scene_updates": self.scene_updates,
+                 "scene_skipped": self.scene_skipped}
         self._writer.add_metadata("counts", {"messages": str(stats["messages"]), "bad_messages": str(self.bad),
+                                             "scene_updates": str(self.scene_updates),
                                              **{k: str(v) for k, v in stats["by_type"].items()}})
         self._writer.finish()
         self._file.close()
@@ -199,6 +241,7 @@ class Recording:
     scenario: Scenario
     metadata: dict[str, dict[str, str]]
     messages: list[tuple[str, Message]] = field(default_factory=list)  # (key, message)
+    scene_updates: int = 0  # foxglove.SceneUpdate messages on /scene and /scene/floor (not read)
 
     def by_type(self) -> dict[str, int]:
         return dict(sorted(Counter(type(m).__name__ for _, m in self.messages).items()))
@@ -233,6 +276,10 @@ def _read(f, path: str | Path) -> Recording:  # noqa: ANN001 - a binary file obj
     if scenario is None:
         raise ValueError(f"no {SCENARIO_ATTACHMENT} attachment; not a deploy recording")
     meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-    messages = [(channel.topic, from_json(message.data))
-                for _, channel, message in reader.iter_messages(log_time_order=True)]
-    return Recording(scenario, meta, messages)
+    messages, scene = [], 0
+    for _, channel, message in reader.iter_messages(log_time_order=True):
+        if channel.topic in (SCENE_TOPIC, FLOOR_TOPIC):
+            scene += 1
+        else:
+            messages.append((channel.topic, from_json(message.data)))
+    return Recording(scenario, meta, messages, scene)

@@ -10,10 +10,12 @@ import sys
 
 import numpy as np
 import pytest
+from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
 
 from deploy.record import from_json, message_schema, read_recording, to_json
 from deploy.replay import replay, trajectory_from_recording
+from deploy.scene import scene_schema
 from protocol.messages import MESSAGE_TYPES, Subgoal
 from tests.deploy.test_sweep import write_short_scenario
 
@@ -67,8 +69,23 @@ def test_a_recording_round_trips(tmp_path) -> None:
         summ = reader.get_summary()
         assert {c.message_encoding for c in summ.channels.values()} == {"json"}
         assert {s.encoding for s in summ.schemas.values()} == {"jsonschema"}
-        assert summ.statistics.message_count == len(rec.messages)
+        assert summ.statistics.message_count == len(rec.messages) + rec.scene_updates
         assert summ.statistics.message_end_time == round(world["world"]["sim_time_s"] * 1e9)
+        # Foxglove's 3D panel: the floor once on /scene/floor, one SceneUpdate per tick on /scene
+        topics = {c.topic: c for c in summ.channels.values()}
+        for topic in ("/scene", "/scene/floor"):
+            assert summ.schemas[topics[topic].schema_id].name == "foxglove.SceneUpdate"
+        counts_by_topic = {c.topic: summ.statistics.channel_message_counts[i] for i, c in summ.channels.items()}
+        assert counts_by_topic["/scene"] == ticks + 1 and counts_by_topic["/scene/floor"] == 1
+        assert rec.scene_updates == ticks + 2 == int(rec.metadata["counts"]["scene_updates"])
+        scene = [(m.log_time, json.loads(m.data)) for _, _, m in reader.iter_messages(topics=["/scene"])]
+        validator = Draft202012Validator(scene_schema())
+        for _, update in scene[:: max(1, len(scene) // 10)]:
+            validator.validate(update)
+        ids = {e["id"] for e in scene[-1][1]["entities"]}
+        assert {"robot/amr1", "obstacle/obs1"} <= ids
+        assert scene[-1][0] == summ.statistics.message_end_time
+        assert any("subgoal/amr1" in {e["id"] for e in u["entities"]} for _, u in scene)
 
     replay_dir = tmp_path / "replay"
     assert replay(rec_path, replay_dir).is_file()
