@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -113,3 +114,14 @@ def test_importing_the_cli_does_not_load_matplotlib() -> None:
     code = "import sys, deploy.cli, deploy.animate; print('matplotlib' in sys.modules)"
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30, check=True)
     assert p.stdout.strip() == "False"
+
+
+def test_an_mp4_is_piped_to_ffmpeg(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = tmp_path / "bin" / "ffmpeg"  # keeps the raw frames ffmpeg is given: its last argument
+    fake.parent.mkdir()
+    fake.write_text('#!/bin/sh\nfor a; do out=$a; done\ncat > "$out"\n')
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake.parent}:{os.environ['PATH']}")
+    path = animate_run(load_scenario("shop_floor"), shop_floor_rows(4), tmp_path / "run.mp4", max_frames=3)
+    frame = path.stat().st_size / 3  # three RGBA frames of one size, more than 100,000 pixels each
+    assert frame == int(frame) and frame % 4 == 0 and frame / 4 > 100_000
