@@ -98,6 +98,8 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
                    help="run with N robots: the scenario's first N, or more of its first robot's kind at its free "
                         "depot stations (written to <out>/scenario.yaml, which every process loads)")
     p.add_argument("--no-map", action="store_true", help="skip drawing map.png")
+    p.add_argument("--animate", nargs="?", const="", default=None, metavar="PATH",
+                   help="write an animation of the run: <out>/run.gif, or PATH (.gif, or .mp4 with ffmpeg)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary")
     add_link_args(p)
     return p
