@@ -4,21 +4,24 @@ from __future__ import annotations
 
 import copy
 import math
+from pathlib import Path
 
 import pytest
 import yaml
 
+import cell.scenario
 from cell.scenario import (
     ScenarioError,
     list_scenarios,
     load_scenario,
     scenario_from_dict,
     scenario_to_yaml_dict,
+    with_fleet,
 )
 
 SHIPPED = {
     "table1", "u_trap", "corridor_door", "zigzag", "cluttered_room",
-    "crossing", "head_on", "crossing_both_sides", "patrol_corridor", "shop_floor",
+    "crossing", "head_on", "crossing_both_sides", "patrol_corridor", "shop_floor", "shop_floor_fleet",
 }  # fmt: skip
 
 
@@ -262,3 +265,14 @@ def test_job_errors_name_the_field(tmp_path, mutate, message) -> None:
     d = _jobs()
     mutate(d)
     assert message in _error(d, tmp_path)
+
+
+def test_a_fleet_of_n_takes_the_first_robots_or_adds_more_at_free_depots() -> None:
+    s = load_scenario(Path(cell.scenario.__file__).resolve().parent / "scenarios" / "shop_floor_fleet.yaml")
+    assert [r.id for r in with_fleet(s, 2).robots] == ["amr1", "amr2"]
+    six = with_fleet(s, 6)
+    assert [r.id for r in six.robots] == ["amr1", "amr2", "amr3", "amr4", "amr5", "amr6"]
+    assert six.robots[4].start == s.station("park5").position == six.robots[4].goal  # it parks where it starts
+    assert six.robots[5].max_speed_mps == s.robots[0].max_speed_mps
+    with pytest.raises(ScenarioError, match="9 robots do not fit: 4 robots and 4 free depot stations"):
+        with_fleet(s, 9)

@@ -46,6 +46,22 @@ def test_variants_and_plan() -> None:
     assert len(jobs) == 2 * 2 + 2 * (2 * 2 * 2)
     assert len({j.run_id for j in jobs}) == len(jobs)
     assert "a__fuzzy+workcell__lat200_loss0.1__s1" in {j.run_id for j in jobs}
+    fleets = plan_jobs(targets[:1], [parse_variant("fuzzy+spacetime")], [0], [0], range(1), fleets=[1, 4])
+    assert [(j.run_id, j.params()["fleet"]) for j in fleets] == [("a__fuzzy+spacetime__lat0_loss0__s0__f1", 1),
+                                                                 ("a__fuzzy+spacetime__lat0_loss0__s0__f4", 4)]
+    assert "--fleet" in fleets[1].argv(Path("o"), None, False) and "--fleet" not in jobs[0].argv(Path("o"), None, False)
+
+
+def test_the_production_plot_draws_throughput_against_fleet_size(tmp_path) -> None:
+    from deploy.fleet_plot import fleet_size, write_fleet_plot
+
+    rows = [{"variant": "fuzzy+spacetime", "latency_ms": lat, "loss": 0.0, "fleet": n, "collided": False,
+             "production.total": 6, "production.completed": 6 if n < 4 else 5, "production.throughput_per_h": 40.0 * n,
+             "production.throughput_bound_per_h": 50.0 * n, "production.lateness_mean_s": 30.0 / n}
+            for n in (1, 2, 4) for lat in (0.0, 200.0)]
+    path = write_fleet_plot(rows, tmp_path / "production.png")
+    assert path.stat().st_size > 10_000
+    assert fleet_size({"fleet": "", "production.robots.amr1.delivered": 2, "production.robots.amr2.delivered": 1}) == 2
 
 
 def test_two_by_two_sweep_completes_and_resumes(tmp_path) -> None:
@@ -99,6 +115,8 @@ def test_bad_flags_are_usage_errors(tmp_path, capsys) -> None:
     assert "--latency-ms" in capsys.readouterr().err
     assert deploy_main(["sweep", "nosuch", "--out", str(tmp_path)]) == 2
     assert deploy_main(["sweep", "table1", "--planners", "fuzzy+x", "--out", str(tmp_path)]) == 2
+    assert deploy_main(["sweep", "table1", "--fleet", "2.5", "--out", str(tmp_path)]) == 2
+    assert "--fleet: expected whole numbers" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()
 
 
