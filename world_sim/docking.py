@@ -4,7 +4,8 @@ A robot's command names the job it works on and whether it stands docked for it;
 loads a job onto a robot only when the robot stands still (``DOCK_SPEED_MPS``) within the goal
 tolerance of the job's ``from`` station, after the job's release, for ``load_s`` of
 uninterrupted sim time, with nothing else on board; it unloads it likewise at the ``to``
-station. A dock that is broken off (the robot moves or drifts away) starts again from zero. The
+station. Until it is loaded, a job goes to whichever robot names it (the workcell may give a
+job to another robot when the first stops); once loaded, only its carrier can unload it. A dock that is broken off (the robot moves or drifts away) starts again from zero. The
 book keeps each job's times, which robot carried it, and each robot's busy time, for the
 summary's production metrics.
 
@@ -100,14 +101,17 @@ class JobBook:
         book = self.robots[robot_id]
         book.ticks += 1
         truth = self.jobs.get(job) if job is not None else None
-        if truth is None or truth.t_delivered_s is not None or truth.robot_id not in (None, robot_id):
+        carried_by_other = truth is not None and truth.t_loaded_s is not None and truth.robot_id != robot_id
+        if truth is None or truth.t_delivered_s is not None or carried_by_other:
             if dock:
                 book.dock_refused += 1
             book.dock = None
             return []
         book.busy_ticks += 1
-        if truth.robot_id is None:
-            truth.robot_id, truth.t_start_s = robot_id, t - dt
+        if truth.robot_id != robot_id:  # its first robot, or another one (the workcell gave it to another
+            if truth.robot_id is not None:  # robot before the load was picked up)
+                self.robots[truth.robot_id].jobs.remove(truth.spec.id)
+            truth.robot_id, truth.t_start_s, truth.t_load_start_s = robot_id, t - dt, None
             book.jobs.append(truth.spec.id)
         if not dock:
             book.dock = None

@@ -71,3 +71,15 @@ def test_a_late_job_is_counted_late_and_the_run_ends_when_all_are_delivered() ->
     assert prod["lateness_max_s"] > 0 and prod["robots"]["amr1"]["utilisation"] == 1.0
     (cycle,) = job_cycle_times(s)["amr1"]  # there and back at top speed (a teleport is faster)
     assert prod["throughput_bound_per_h"] == pytest.approx(3600 / cycle) and prod["throughput_per_h"] == 3600 / 0.2
+
+
+def test_a_job_not_yet_loaded_can_pass_to_another_robot() -> None:
+    d = scenario_to_yaml_dict(_scenario(release=0.0))
+    d["robots"].append({**d["robots"][0], "id": "amr2", "start": [3.0, 12.0]})
+    book = JobBook(scenario_from_dict(d))
+    book.step(0.1, DT, "amr1", 5.0, 5.0, 0.3, "j1", False)  # amr1 starts on it, then stops for good
+    assert book.step(0.2, DT, "amr2", 1.0, 7.0, 0.0, "j1", True) == []  # the workcell gave it to amr2
+    events = [e for k in range(3, 9) for e in book.step(DT * k, DT, "amr2", 1.0, 7.0, 0.0, "j1", True)]
+    assert events == [("loaded", "j1")] and book.jobs["j1"].robot_id == "amr2"
+    assert book.robots["amr1"].jobs == [] and book.robots["amr2"].jobs == ["j1"]
+    assert book.step(0.9, DT, "amr1", 6.3, 4.6, 0.0, "j1", True) == [] and book.robots["amr1"].dock_refused == 1
