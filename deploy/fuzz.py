@@ -68,16 +68,17 @@ class FuzzReport:
                 and all(n == self.undecodable for n in self.bad_counted.values()))
 
 
-def _hosts() -> dict[str, NodeHost]:
-    scenario = load_scenario("table1")
-    world, agent, wc = child_plan(RunSpec(scenario_arg="table1"), scenario, None, None)
+def _hosts(scenario_name: str = "table1") -> dict[str, NodeHost]:
+    scenario = load_scenario(scenario_name)
+    children = child_plan(RunSpec(scenario_arg=scenario_name), scenario, None, None)
+    world, agent, wc = children[0], children[1], children[-1]  # the world, the first robot's agent, the workcell
     nodes = {"world": world_main.build_node(world.args(), scenario),
              "agent": agent_main.build_node(agent.args(), scenario),
              "workcell": workcell_main.build_node(wc.args(), scenario)}
     hosts = {name: NodeHost(node, lambda key, payload: None, CELL, heartbeat_s=None) for name, node in nodes.items()}
     for h in hosts.values():
         h.start()
-    for ident in (keys.agent_identity("amr1"), keys.WORKCELL):  # the world is ticking
+    for ident in (*(keys.agent_identity(r.id) for r in scenario.robots), keys.WORKCELL):  # the world is ticking
         hosts["world"].alive(ident.alive_key(CELL), True)
     return hosts
 
@@ -155,11 +156,12 @@ def _message(rng: np.random.Generator) -> Message:
     return Heartbeat(**h, role=str(rng.choice(["world", "agent", "workcell", "harness"])))
 
 
-def fuzz_nodes(payloads: int, messages: int, seed: int = 0) -> FuzzReport:
-    """Feed every node ``payloads`` bad byte strings and ``messages`` wrong messages (bounded)."""
+def fuzz_nodes(payloads: int, messages: int, seed: int = 0, scenario: str = "table1") -> FuzzReport:
+    """Feed every node of ``scenario`` ``payloads`` bad byte strings and ``messages`` wrong
+    messages (bounded)."""
     rng = np.random.default_rng([seed, 7])
     t0 = time.monotonic()
-    hosts = _hosts()
+    hosts = _hosts(scenario)
     data = _payloads(rng, payloads)
     undecodable = 0
     for b in data:
@@ -184,8 +186,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--payloads", type=int, default=100_000)
     p.add_argument("--messages", type=int, default=10_000)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scenario", default="table1", help="whose nodes to feed (shop_floor_fleet: a production run's)")
     a = p.parse_args(argv)
-    r = fuzz_nodes(a.payloads, a.messages, a.seed)
+    r = fuzz_nodes(a.payloads, a.messages, a.seed, a.scenario)
     print(f"fed each node {r.payloads} bad payloads ({r.undecodable} undecodable) and {r.messages} wrong messages "
           f"in {r.wall_s:.1f} s")
     for name in r.bad_counted:

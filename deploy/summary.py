@@ -350,6 +350,11 @@ def format_summary(s: RunSummary) -> str:
                      f"max {num(p.lateness_max_s, ' s', '.1f')}, makespan {num(p.makespan_s, ' s', '.1f')}")
         lines.append("  robots: " + ", ".join(f"{rid} {r.delivered} jobs, busy {100 * r.utilisation:.0f} %, "
                                              f"{r.distance_m:.0f} m" for rid, r in p.robots.items()))
+        d = s.dispatch or {}
+        if d.get("deadlocks") or d.get("blockers") or d.get("returned"):
+            lines.append(f"  fleet: {d.get('deadlocks', 0)} deadlocks broken (one robot yielded), "
+                         f"{d.get('blockers', 0)} waiting robots moved out of the way, "
+                         f"{d.get('returned', 0)} jobs given back by a robot that stopped")
     if s.monitor_slow_ticks or s.monitor_stop_ticks:
         lines.append(f"  collision monitor: slowed the robot on {s.monitor_slow_ticks} ticks, "
                      f"stopped it on {s.monitor_stop_ticks}")

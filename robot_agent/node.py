@@ -383,7 +383,7 @@ class AgentNode:
                     or (task.kind == "park" and d <= DOCK_FRACTION * tol)):
                 self._task_state = "done"
                 self.counters.legs_done += 1
-                log.info("t=%.1f s: %s %s done", state.t_sim, task.kind, task.job_id or f"at {task.station or 'spot'}")
+                log.info("t=%.1f s: %s done", state.t_sim, " ".join(p for p in (task.kind, task.job_id, task.station) if p))
             elif d <= DOCK_FRACTION * tol:
                 self._task_state = "docking"
             elif d > tol:
@@ -411,8 +411,8 @@ class AgentNode:
                 if self._task is None or m.task_id > self._task.task_id:
                     self._task, self._task_state = m, "driving"
                     self.counters.tasks_applied += 1
-                    log.info("t=%.1f s: task %d: %s %s at (%.2f, %.2f)", t, m.task_id, m.kind,
-                             m.job_id or m.station or "", m.x, m.y)
+                    log.info("t=%.1f s: task %d: %s at (%.2f, %.2f)", t, m.task_id,
+                             " ".join(p for p in (m.kind, m.job_id, m.station) if p), m.x, m.y)
             elif isinstance(m, Route):
                 if self._route is None or m.version > self._route.version:
                     self._route = RouteFollower.of(m, self.config.route_lookahead_m)

@@ -274,8 +274,8 @@ class WorldNode:
                 commands[rid] = Command(prev.v_mps, prev.omega_radps, None, prev.job, prev.dock)
         self._last = commands
         for ev in self.world.step(commands):
-            log.info("t=%.1f s: %s %s%s at (%.2f, %.2f)", ev.t, ev.robot_id, ev.kind,
-                     f" with {ev.other_id}" if ev.other_id else "", ev.x, ev.y)
+            other = "" if not ev.other_id else f" {ev.other_id}" if ev.kind in ("loaded", "delivered") else f" with {ev.other_id}"
+            log.info("t=%.1f s: %s %s%s at (%.2f, %.2f)", ev.t, ev.robot_id, ev.kind, other, ev.x, ev.y)
         if self.world.done:
             self.done = True
             return self._frame(final=True)

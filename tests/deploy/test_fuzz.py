@@ -10,3 +10,8 @@ def test_random_and_wrong_messages_crash_nothing_and_are_counted_exactly() -> No
     assert r.errors == {"world": None, "agent": None, "workcell": None}
     assert r.undecodable > 2000 and r.bad_counted == dict.fromkeys(("world", "agent", "workcell"), r.undecodable)
     assert all(r.still_serving.values()) and r.ok
+
+
+def test_a_production_runs_nodes_survive_the_fuzz_too() -> None:
+    r = fuzz_nodes(payloads=1000, messages=1500, seed=2, scenario="shop_floor_fleet")  # tasks, docks, job reports
+    assert r.ok and r.bad_counted["workcell"] == r.undecodable
