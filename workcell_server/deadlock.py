@@ -2,8 +2,9 @@
 
 Each robot's onboard avoidance keeps it off the others, so two robots meeting nose to nose in an
 aisle (or one waiting idle in another's way) can stand off for good, each waiting for the other.
-The guard watches every robot with a leg to drive: one that has moved less than
-``min_progress_m`` over ``window_s`` with another robot within ``near_m`` is blocked. If that
+The guard watches every robot with a leg to drive: one that has come less than
+``min_progress_m`` nearer its goal over ``window_s`` (standing, or dithering round the other)
+with another robot within ``near_m`` is blocked. If that
 other robot is docked, it will leave by itself (no action); if it is waiting (no leg, or its leg
 done), it yields; if it is blocked too, the pair is a deadlock and the one of lower priority
 yields (priority: a robot with a load on board first, then the one whose leg came first, then
@@ -32,7 +33,8 @@ Point = tuple[float, float]
 @dataclass(frozen=True)
 class DeadlockConfig:
     window_s: float = 6.0  # [s] progress window
-    min_progress_m: float = 0.3  # [m] a robot that moved less in the window is blocked
+    min_progress_m: float = 0.4  # [m] a robot that came less nearer its goal in the window is blocked
+    goal_slack_m: float = 0.5  # [m] not this near its goal (docking)
     near_m: float = 1.6  # [m] centre distance within which another robot is what blocks it
     step_m: float = 1.2  # [m] how far the yielding robot steps aside
     min_step_m: float = 0.6  # [m] a step shorter than this (no room) is not taken
@@ -125,9 +127,15 @@ class DeadlockGuard:
             h.samples.clear()  # the window starts when it drives (standing parked is not being blocked)
             h.samples.append((t, r.x, r.y))
             return False
-        t0 = h.samples[0][0]
-        moved = max(math.hypot(x - r.x, y - r.y) for _, x, y in h.samples)
-        return t - t0 >= cfg.window_s - 1e-6 and moved < cfg.min_progress_m
+        t0, x0, y0 = h.samples[0]
+        if t - t0 < cfg.window_s - 1e-6:
+            return False
+        if r.goal is None:  # no goal known: blocked if it stayed put
+            return max(math.hypot(x - r.x, y - r.y) for _, x, y in h.samples) < cfg.min_progress_m
+        # no nearer to its goal: standing, or dithering round the other robot
+        gx, gy = r.goal
+        progress = math.hypot(gx - x0, gy - y0) - math.hypot(gx - r.x, gy - r.y)
+        return progress < cfg.min_progress_m and math.hypot(gx - r.x, gy - r.y) > cfg.goal_slack_m
 
     @staticmethod
     def _priority(r: FleetRobot) -> tuple:

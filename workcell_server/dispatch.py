@@ -57,6 +57,7 @@ class FleetRobot:
     max_speed_mps: float
     radius_m: float
     running: bool = True
+    goal: Point | None = None  # [m] where it drives to (its report's goal)
 
 
 @dataclass(frozen=True)

@@ -230,7 +230,7 @@ class WorkcellNode:
         assert self.dispatcher is not None
         fleet = [FleetRobot(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, task_id=r.task_id, task_state=r.task_state,
                             cargo=r.cargo, last_delivered=r.last_delivered, max_speed_mps=r.max_speed,
-                            radius_m=r.radius, running=r.mode != "done") for r in self._robots.values()]
+                            radius_m=r.radius, running=r.mode != "done", goal=r.goal) for r in self._robots.values()]
         out: list[tuple[str, Message]] = [(keys.robot_key(self.config.cell, o.robot_id, "task"), Task(
             sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), robot_id=o.robot_id,
             tick=tick.tick, task_id=o.task_id, kind=o.kind, job_id=o.job_id, station=o.station, x=o.x, y=o.y,
@@ -272,11 +272,14 @@ class WorkcellNode:
         return t + max(dt, math.ceil(delay / dt - 1e-9) * dt)
 
     def _plan(self, t: float, tick: Tick) -> list[tuple[str, Message]]:
+        reports = list(self._robots.values())
+        if self.dispatcher is not None:  # the robots at work plan first; idle ones plan round them
+            reports.sort(key=lambda r: 0 if r.cargo else 1 if r.task_state in ("driving", "docking") else 2)
         robots = [
             RobotView(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, theta=r.theta, v=r.v, omega=r.omega,
                       goal=r.goal, max_speed_mps=r.max_speed, max_turn_rate_radps=r.max_turn_rate,
                       max_accel_mps2=r.max_accel, radius_m=r.radius)
-            for r in self._robots.values()
+            for r in reports
         ]
         if self.planner is None:
             self._monitor(t, robots, self._movers(None))

@@ -40,14 +40,14 @@ stations:            # pose: [x, y, heading]: [m, m, deg]
   - {id: m8_port, kind: machine, pose: [22.5, 9.5, 90]}
   # parking in the set-up bay, beside the main aisle's mouth (kind depot): the robots' park places,
   # four north of the aisle and four south of it (room for a fleet of 8)
-  - {id: park1, kind: depot, pose: [1.5, 11.4, 270]}
-  - {id: park2, kind: depot, pose: [2.5, 11.4, 270]}
-  - {id: park3, kind: depot, pose: [3.5, 11.4, 270]}
-  - {id: park4, kind: depot, pose: [4.5, 11.4, 270]}
-  - {id: park5, kind: depot, pose: [1.5, 4.6, 90]}
-  - {id: park6, kind: depot, pose: [2.5, 4.6, 90]}
-  - {id: park7, kind: depot, pose: [3.5, 4.6, 90]}
-  - {id: park8, kind: depot, pose: [4.5, 4.6, 90]}
+  - {id: park1, kind: depot, pose: [0.8, 12.2, 270]}
+  - {id: park2, kind: depot, pose: [2.2, 12.2, 270]}
+  - {id: park3, kind: depot, pose: [3.6, 12.2, 270]}
+  - {id: park4, kind: depot, pose: [5.0, 12.2, 270]}
+  - {id: park5, kind: depot, pose: [0.8, 3.8, 90]}
+  - {id: park6, kind: depot, pose: [2.2, 3.8, 90]}
+  - {id: park7, kind: depot, pose: [3.6, 3.8, 90]}
+  - {id: park8, kind: depot, pose: [5.0, 3.8, 90]}
 machines:            # closed polygons [m]
   - {id: m1, polygon: [[6.0, 4.0], [9.0, 4.0], [9.0, 5.8], [6.0, 5.8]]}        # CNC mill
   - {id: m2, polygon: [[11.0, 4.0], [14.0, 4.0], [14.0, 5.8], [11.0, 5.8]]}    # lathe
@@ -58,10 +58,10 @@ machines:            # closed polygons [m]
   - {id: m7, polygon: [[16.0, 10.2], [19.0, 10.2], [19.0, 12.0], [16.0, 12.0]]} # laser cutter
   - {id: m8, polygon: [[21.0, 10.2], [24.0, 10.2], [24.0, 12.0], [21.0, 12.0]]} # bending
 robots:              # goal left out: each parks where it starts when it has no job
-  - {id: amr1, start: [1.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
-  - {id: amr2, start: [2.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
-  - {id: amr3, start: [3.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
-  - {id: amr4, start: [4.5, 11.4], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr1, start: [0.8, 12.2], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr2, start: [2.2, 12.2], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr3, start: [3.6, 12.2], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
+  - {id: amr4, start: [5.0, 12.2], heading: 270, max_speed: 0.45, max_turn_rate: 100, max_accel: 0.5, radius: 0.25}
 schedule:            # 24 jobs, Poisson releases at 360/h (one every 10 s on average), the same every run
   rate_per_h: 360
   seed: 7

@@ -50,7 +50,7 @@ def test_earliest_deadline_first_to_the_lowest_finish_bid() -> None:
 def test_the_next_leg_only_once_the_load_is_on_board_then_parking() -> None:
     s = _floor([_job("j1", "setup_a", "m1_port", 0, 100)])
     fleet = Dispatcher(s)
-    (pick,) = fleet.update(0.0, [_robot("amr1", 1.5, 11.4), _robot("amr2", 2.5, 11.4, task_id=0)])
+    (pick,) = fleet.update(0.0, [_robot("amr1", 0.8, 12.2), _robot("amr2", 2.2, 12.2, task_id=0)])
     rid = pick.robot_id
     holding = dict(task_id=pick.task_id, task_state="docking")
     assert fleet.update(5.0, [_robot(rid, 1.0, 9.0, t=5.0, **holding)]) == []  # docked, still loading
@@ -59,30 +59,30 @@ def test_the_next_leg_only_once_the_load_is_on_board_then_parking() -> None:
     assert (drop.x, drop.y) == (7.5, 6.5)
     done = _robot(rid, 7.5, 6.5, t=40.0, task_id=drop.task_id, task_state="done", last_delivered="j1")
     (park,) = fleet.update(40.0, [done])
-    assert fleet.job_state("j1") == "delivered" and park.kind == "park" and (park.x, park.y) == (1.5, 11.4)
+    assert fleet.job_state("j1") == "delivered" and park.kind == "park" and (park.x, park.y) == (0.8, 12.2)
 
 
 def test_a_station_is_bound_to_one_job_at_a_time() -> None:
     s = _floor([_job("a", "setup_a", "m1_port", 0, 100), _job("b", "setup_a", "m2_port", 0, 110)])
     fleet = Dispatcher(s)
-    orders = fleet.update(0.0, [_robot("amr1", 1.5, 11.4), _robot("amr2", 2.5, 11.4)])
+    orders = fleet.update(0.0, [_robot("amr1", 0.8, 12.2), _robot("amr2", 2.2, 12.2)])
     assert [o.job_id for o in orders] == ["a"] and fleet.job_state("b") == "queued"  # setup_a is a's
     rid = orders[0].robot_id
     other = "amr2" if rid == "amr1" else "amr1"
     loaded = _robot(rid, 1.5, 9.0, t=9.0, task_id=orders[0].task_id, task_state="done", cargo="a")
-    assert [o.job_id for o in fleet.update(9.0, [loaded, _robot(other, 2.5, 11.4, t=9.0)])] == ["a"]  # dropoff only
+    assert [o.job_id for o in fleet.update(9.0, [loaded, _robot(other, 2.2, 12.2, t=9.0)])] == ["a"]  # dropoff only
     away = _robot(rid, 4.0, 8.0, t=12.0, task_id=orders[0].task_id + 1, task_state="driving", cargo="a")
-    (b,) = fleet.update(12.0, [away, _robot(other, 2.5, 11.4, t=12.0)])  # 3 m off the port: setup_a is free
+    (b,) = fleet.update(12.0, [away, _robot(other, 2.2, 12.2, t=12.0)])  # 3 m off the port: setup_a is free
     assert (b.robot_id, b.job_id) == (other, "b")
 
 
 def test_a_robot_that_stops_gives_its_job_back_and_a_silent_one_gets_none() -> None:
     s = _floor([_job("j1", "setup_a", "m1_port", 0, 100)])
     fleet = Dispatcher(s)
-    (o,) = fleet.update(0.0, [_robot("amr1", 1.5, 11.4), _robot("amr2", 2.5, 11.4, t=-10.0)])  # amr2 unheard 10 s
+    (o,) = fleet.update(0.0, [_robot("amr1", 0.8, 12.2), _robot("amr2", 2.2, 12.2, t=-10.0)])  # amr2 unheard 10 s
     assert o.robot_id == "amr1"
-    (again,) = fleet.update(1.0, [_robot("amr1", 1.5, 11.0, t=1.0, task_id=o.task_id, task_state="driving",
-                                         running=False), _robot("amr2", 2.5, 11.4, t=1.0)])
+    (again,) = fleet.update(1.0, [_robot("amr1", 0.8, 11.8, t=1.0, task_id=o.task_id, task_state="driving",
+                                         running=False), _robot("amr2", 2.2, 12.2, t=1.0)])
     assert fleet.stats.returned == 1 and (again.robot_id, again.job_id) == ("amr2", "j1")
 
 
@@ -113,3 +113,14 @@ def test_an_idle_robot_in_the_way_makes_room_and_a_docked_one_does_not() -> None
         t = 0.1 * k
         assert docked.update(t, [_robot("amr1", 10.0, 8.0, t=t, task_id=2, task_state="driving"),
                                  _robot("amr2", 11.0, 8.0, t=t, task_id=1, task_state="docking")]) == []
+
+
+def test_a_robot_dithering_round_another_is_blocked_too() -> None:
+    guard = DeadlockGuard()
+    out = []
+    for k in range(70):  # amr1 sways 0.6 m across its way to (20, 8), never nearer; amr2 parked in front
+        t = 0.1 * k
+        sway = 0.3 * math.sin(k / 5)
+        out += guard.update(t, [_robot("amr1", 10.0, 8.0 + sway, t=t, task_id=2, task_state="driving", goal=(20.0, 8.0)),
+                                _robot("amr2", 11.0, 8.0, t=t, task_id=1, task_state="done")])
+    assert [(y.robot_id, y.deadlock) for y in out] == [("amr2", False)]
