@@ -124,3 +124,18 @@ def test_a_robot_dithering_round_another_is_blocked_too() -> None:
         out += guard.update(t, [_robot("amr1", 10.0, 8.0 + sway, t=t, task_id=2, task_state="driving", goal=(20.0, 8.0)),
                                 _robot("amr2", 11.0, 8.0, t=t, task_id=1, task_state="done")])
     assert [(y.robot_id, y.deadlock) for y in out] == [("amr2", False)]
+
+
+def test_a_loaded_robot_waits_at_the_pickup_while_its_dock_is_busy() -> None:
+    s = _floor([_job("a", "setup_a", "m1_port", 0, 100), _job("b", "setup_b", "m1_port", 0, 110)])
+    fleet = Dispatcher(s)
+    orders = {o.job_id: o for o in fleet.update(0.0, [_robot("amr1", 0.8, 12.2), _robot("amr2", 2.2, 12.2)])}
+    assert set(orders) == {"a", "b"}  # both picked up at once: only the pickups are bound
+    ra, rb = orders["a"].robot_id, orders["b"].robot_id
+    loaded = [_robot(ra, 1.0, 9.0, t=9.0, task_id=orders["a"].task_id, task_state="done", cargo="a"),
+              _robot(rb, 1.0, 7.0, t=9.0, task_id=orders["b"].task_id, task_state="done", cargo="b")]
+    (drop,) = fleet.update(9.0, loaded[::-1])  # a first (the earlier deadline), b waits
+    assert (drop.robot_id, drop.job_id, drop.kind) == (ra, "a", "dropoff") and fleet.job_state("b") == "loaded"
+    done = _robot(ra, 7.5, 6.5, t=40.0, task_id=drop.task_id, task_state="done", last_delivered="a")
+    out = fleet.update(40.0, [done, loaded[1]])
+    assert [(o.robot_id, o.job_id, o.kind) for o in out if o.kind == "dropoff"] == [(rb, "b", "dropoff")]
