@@ -126,16 +126,11 @@ def test_a_robot_dithering_round_another_is_blocked_too() -> None:
     assert [(y.robot_id, y.deadlock) for y in out] == [("amr2", False)]
 
 
-def test_a_loaded_robot_waits_at_the_pickup_while_its_dock_is_busy() -> None:
-    s = _floor([_job("a", "setup_a", "m1_port", 0, 100), _job("b", "setup_b", "m1_port", 0, 110)])
+def test_a_robot_that_stops_with_a_load_frees_its_docks() -> None:
+    s = _floor([_job("a", "setup_a", "m1_port", 0, 100), _job("b", "setup_a", "m1_port", 0, 110)])
     fleet = Dispatcher(s)
-    orders = {o.job_id: o for o in fleet.update(0.0, [_robot("amr1", 0.8, 12.2), _robot("amr2", 2.2, 12.2)])}
-    assert set(orders) == {"a", "b"}  # both picked up at once: only the pickups are bound
-    ra, rb = orders["a"].robot_id, orders["b"].robot_id
-    loaded = [_robot(ra, 1.0, 9.0, t=9.0, task_id=orders["a"].task_id, task_state="done", cargo="a"),
-              _robot(rb, 1.0, 7.0, t=9.0, task_id=orders["b"].task_id, task_state="done", cargo="b")]
-    (drop,) = fleet.update(9.0, loaded[::-1])  # a first (the earlier deadline), b waits
-    assert (drop.robot_id, drop.job_id, drop.kind) == (ra, "a", "dropoff") and fleet.job_state("b") == "loaded"
-    done = _robot(ra, 7.5, 6.5, t=40.0, task_id=drop.task_id, task_state="done", last_delivered="a")
-    out = fleet.update(40.0, [done, loaded[1]])
-    assert [(o.robot_id, o.job_id, o.kind) for o in out if o.kind == "dropoff"] == [(rb, "b", "dropoff")]
+    (o,) = fleet.update(0.0, [_robot("amr1", 0.8, 12.2), _robot("amr2", 2.2, 12.2, t=-9.0)])
+    crashed = _robot(o.robot_id, 1.0, 9.0, t=9.0, task_id=o.task_id, task_state="done", cargo="a", running=False)
+    other = "amr2" if o.robot_id == "amr1" else "amr1"
+    out = fleet.update(9.0, [crashed, _robot(other, 2.2 if other == "amr2" else 0.8, 12.2, t=9.0)])
+    assert fleet.job_state("a") == "lost" and [(x.robot_id, x.job_id) for x in out] == [(other, "b")]
