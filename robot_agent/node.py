@@ -284,14 +284,14 @@ class AgentNode:
         self._arrived_subgoals[msg.tick] = self._arrived_subgoals.get(msg.tick, 0) + 1
         self.downlink.offer(msg, t_sent)
 
+    def _inside(self, x: float, y: float) -> bool:
+        """Within the scenario's bounds, give or take BOUNDS_MARGIN_M."""
+        xmin, ymin, xmax, ymax = self.config.bounds
+        return xmin - BOUNDS_MARGIN_M <= x <= xmax + BOUNDS_MARGIN_M and ymin - BOUNDS_MARGIN_M <= y <= ymax + BOUNDS_MARGIN_M
+
     def _valid_subgoal(self, sg: Subgoal) -> bool:
         """Inside the scenario (with a margin), and a plan that starts near the advice's own time."""
-        xmin, ymin, xmax, ymax = self.config.bounds
-
-        def inside(x: float, y: float) -> bool:
-            return (xmin - BOUNDS_MARGIN_M <= x <= xmax + BOUNDS_MARGIN_M
-                    and ymin - BOUNDS_MARGIN_M <= y <= ymax + BOUNDS_MARGIN_M)
-
+        inside = self._inside
         if not inside(sg.x, sg.y) or not all(inside(px, py) for px, py in sg.plan_xy):
             self.counters.subgoals_invalid += 1
             log.warning("subgoal (%.2f, %.2f) or its plan far outside the scenario dropped", sg.x, sg.y)
@@ -408,7 +408,10 @@ class AgentNode:
         """Take what the modem delivers by now: the newest subgoal and the newest route version."""
         for m in self.downlink.due(link_now):
             if isinstance(m, Task):
-                if self._task is None or m.task_id > self._task.task_id:
+                if not self._inside(m.x, m.y):
+                    self.counters.refused += 1
+                    log.warning("task %d to (%.2f, %.2f), far outside the scenario, refused", m.task_id, m.x, m.y)
+                elif self._task is None or m.task_id > self._task.task_id:
                     self._task, self._task_state = m, "driving"
                     self.counters.tasks_applied += 1
                     log.info("t=%.1f s: task %d: %s at (%.2f, %.2f)", t, m.task_id,
