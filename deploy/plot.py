@@ -111,10 +111,13 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
         if r["kind"] == "robot" and r.get("subgoal_x") not in ("", None):
             subgoal_pts[r["id"]].append((t, x, y, _f(r["subgoal_x"])))
     shop = bool(scenario.machines or scenario.stations)  # a busy layout: the legend goes outside
+    # a production run drives for many minutes: thin paths only (no time marks, routes or guidance)
+    long_run = scenario.has_jobs
     fig, ax = plt.subplots(figsize=(10.5, 7.0) if shop else (7.5, 7.5), dpi=110)
     draw_walls(ax, scenario)
     draw_layout(ax, scenario)
-    draw_routes(ax, scenario, routes)
+    if not long_run:
+        draw_routes(ax, scenario, routes)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     obstacles = [o.id for o in scenario.obstacles]
     for i, oid in enumerate(obstacles):
@@ -129,7 +132,8 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
         ax.add_patch(plt.Circle((xs[0], ys[0]), radius, fill=False, color=c, lw=1.2))
         ax.add_patch(plt.Circle((xs[-1], ys[-1]), radius, color=c, alpha=0.35))
         ax.annotate(oid, (xs[0], ys[0]), textcoords="offset points", xytext=(6, 6), fontsize=8, color=c)
-        _time_marks(ax, pts, c)
+        if not long_run:
+            _time_marks(ax, pts, c)
     for i, robot in enumerate(scenario.robots):
         pts = tracks.get(("robot", robot.id), [])
         rc = ROBOT_COLORS[i % len(ROBOT_COLORS)]
@@ -139,16 +143,17 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
             ax.add_patch(plt.Circle(robot.start, robot.radius_m, fill=False, color=rc, lw=1.0))
             continue
         xs, ys = [p[1] for p in pts], [p[2] for p in pts]
-        ax.plot(xs, ys, color=rc, lw=1.8, label=f"{robot.id} path")
-        _time_marks(ax, pts, rc, label_every=2)
+        ax.plot(xs, ys, color=rc, lw=0.7 if long_run else 1.8, alpha=0.6 if long_run else 1.0, label=f"{robot.id} path")
+        if not long_run:
+            _time_marks(ax, pts, rc, label_every=2)
         ax.add_patch(plt.Circle((xs[-1], ys[-1]), robot.radius_m, fill=False, color=rc, lw=1.0))
         if len(scenario.robots) > 1:
             ax.annotate(robot.id, robot.start, textcoords="offset points", xytext=(-8, 8), fontsize=8, color=rc)
         sg = subgoal_pts.get(robot.id, [])
-        if sg:
+        if sg and not long_run:
             ax.plot([p[1] for p in sg], [p[2] for p in sg], ls="", marker="o", ms=4, mfc="none",
                     color="tab:orange", label="subgoal applied")
-    for n, ep in enumerate(episodes):
+    for n, ep in enumerate(() if long_run else episodes):
         pts = tracks.get(("robot", ep.get("robot_id", "")), [])
         at = min(pts, key=lambda p: abs(p[0] - ep["t_s"]), default=None)
         if at is None:
@@ -173,7 +178,8 @@ def draw_map(scenario: Scenario, rows: Sequence[dict[str, Any]], out: str | Path
     ax.grid(True, alpha=0.3)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(title or f"{scenario.name}: location map (marks every {TIME_MARK_S:.0f} s)")
+    ax.set_title(title or (f"{scenario.name}: the robots' paths over {max((p[0] for v in tracks.values() for p in v), default=0):.0f} s"
+                           if long_run else f"{scenario.name}: location map (marks every {TIME_MARK_S:.0f} s)"))
     out = Path(out)
     fig.tight_layout()
     fig.savefig(out, bbox_inches="tight" if shop else None)  # keep the outside legend

@@ -84,6 +84,12 @@ class JobBook:
     def all_delivered(self) -> bool:
         return bool(self.jobs) and all(j.t_delivered_s is not None for j in self.jobs.values())
 
+    def settled(self, running: set[str]) -> bool:
+        """Nothing more can be delivered: every job is, or its load is on a robot that stopped."""
+        return bool(self.jobs) and all(
+            j.t_delivered_s is not None or (j.t_loaded_s is not None and j.robot_id not in running)
+            for j in self.jobs.values())
+
     def cargo(self, robot_id: str) -> str | None:
         return self.robots[robot_id].cargo
 

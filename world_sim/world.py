@@ -317,8 +317,8 @@ class World:
         return events
 
     def _jobs_step(self, running: list[bool]) -> list[Event]:
-        """Loads and unloads of this tick; once every job is delivered the run is over and
-        every robot still running has done its part (reached)."""
+        """Loads and unloads of this tick; once every job is delivered (or lost on a robot that
+        stopped) the run is over and every robot still running has done its part (reached)."""
         assert self.jobs is not None
         events = []
         for i, r in enumerate(self._robots):
@@ -329,7 +329,8 @@ class World:
             for kind, job in self.jobs.step(self.t, self._dt, r.id, float(x), float(y), float(self._v[i]),
                                             cmd.job, cmd.dock):
                 events.append(self._event(kind, i, job))
-        if self.jobs.all_delivered:
+        if self.jobs.settled({r.id for i, r in enumerate(self._robots) if self._status[i] == "running"}):
+            # every job delivered (or lost with a robot that stopped): the shift is over
             for i in range(len(self._robots)):
                 if self._status[i] == "running":
                     self._status[i] = "reached"

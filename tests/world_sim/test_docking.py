@@ -83,3 +83,15 @@ def test_a_job_not_yet_loaded_can_pass_to_another_robot() -> None:
     assert events == [("loaded", "j1")] and book.jobs["j1"].robot_id == "amr2"
     assert book.robots["amr1"].jobs == [] and book.robots["amr2"].jobs == ["j1"]
     assert book.step(0.9, DT, "amr1", 6.3, 4.6, 0.0, "j1", True) == [] and book.robots["amr1"].dock_refused == 1
+
+
+def test_the_run_ends_once_no_job_is_left_that_can_be_delivered() -> None:
+    d = scenario_to_yaml_dict(_scenario(release=0.0, load_s=0.0))
+    d["robots"].append({**d["robots"][0], "id": "amr2", "start": [3.0, 12.0]})
+    world = World(scenario_from_dict(d))
+    world._pose[0, :2] = (1.0, 7.0)  # amr1 at the set-up port  # noqa: SLF001 - a test teleport
+    world.step({"amr1": Command(0.0, 0.0, job="j1", dock=True), "amr2": Command(0.0, 0.0)})
+    assert world.jobs.cargo("amr1") == "j1" and not world.done
+    world._status[0] = "collision"  # amr1 stops with the load on board  # noqa: SLF001
+    world.step({"amr2": Command(0.0, 0.0)})
+    assert world.done and world.summary()["outcome"] == "collision"  # not 1,500 s of waiting for it
