@@ -48,10 +48,10 @@ def _check(s: RunSummary, label: str) -> None:
     assert [a["job"] for a in s.dispatch["assignments"]][:2] == ["j1", "j2"]  # earliest deadlines first
 
 
-@pytest.mark.parametrize("impaired", [False, True], ids=["clean", "impaired"])
-def test_a_small_fleet_delivers_every_job(impaired: bool) -> None:
-    s = run_inprocess(scenario_from_dict(small_fleet(), "small_fleet.yaml"), **(IMPAIRED if impaired else {})).summary
-    _check(s, "impaired" if impaired else "clean")
+def test_a_small_fleet_delivers_every_job_over_the_impaired_link() -> None:
+    # (the clean link: through the processes, below; the in-process runner gives the same run)
+    s = run_inprocess(scenario_from_dict(small_fleet(), "small_fleet.yaml"), **IMPAIRED).summary
+    _check(s, "impaired")
 
 
 @pytest.mark.timeout(180)
