@@ -57,6 +57,8 @@ ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's lo
 DOCK_FRACTION = 0.6  # production: it docks this far inside the goal tolerance (and undocks outside it)
 APPROACH_DECEL_FRAC = 0.8  # production: it slows to stop at a station with this share of its deceleration
 APPROACH_DECEL_MPS2 = 0.5  # [m/s^2] its deceleration when the robot has no acceleration limit
+FINAL_APPROACH_M = 0.6  # [m] production: this near a station it faces it and rolls in
+FINAL_TURN_GAIN = 2.5  # [1/s] turn rate per radian of heading error on that final approach
 
 
 class PlannerLike(Protocol):
@@ -458,11 +460,17 @@ class AgentNode:
             ranges, (state.x, state.y, state.theta), target,
             robot.max_speed_mps, robot.max_turn_rate_radps, speed_cap_mps=cap, goal_distance_m=goal_distance,
         )
-        v = float(out.v_mps)
+        v, omega = float(out.v_mps), float(out.omega_radps)
         if self.config.production:  # it must come to rest at the station, not pass it at the goal speed
             decel = APPROACH_DECEL_FRAC * (robot.max_accel_mps2 or APPROACH_DECEL_MPS2)
             v = min(v, math.sqrt(2.0 * decel * max(0.0, goal_distance - 0.5 * DOCK_FRACTION * self.config.goal_tolerance_m)))
-        return v, float(out.omega_radps), out.pattern, (float(target[0]), float(target[1]))
+            if subgoal is None and math.hypot(goal[0] - state.x, goal[1] - state.y) < FINAL_APPROACH_M:
+                # the last metre: face the station, then roll in (a sonar planner at low speed can
+                # circle a point beside a wall for good); the collision monitor still guards the speed
+                err = wrap_angle(math.atan2(goal[1] - state.y, goal[0] - state.x) - state.theta)
+                omega = max(-robot.max_turn_rate_radps, min(robot.max_turn_rate_radps, FINAL_TURN_GAIN * err))
+                v *= max(0.0, 1.0 - abs(err) / ROUTE_TURN_FIRST_RAD)
+        return v, omega, out.pattern, (float(target[0]), float(target[1]))
 
     def _guard(self, state: RobotState, ranges: np.ndarray, v: float, omega: float, t: float) -> tuple[float, float]:
         """The planner's command through the collision monitor (when on), counting what it did."""

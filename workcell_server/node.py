@@ -95,6 +95,7 @@ class WorkcellNode:
             self.deadlocks = DeadlockGuard(None if layout is None else (
                 lambda a, b, r: free_reach(layout, a, b, r + SUBGOAL_CLEARANCE_M)))
         self._yielding: dict[str, float] = {}  # robot id -> sim time its yield ends (no other advice till then)
+        self._wrecks: set[str] = set()  # production: robots that stopped for good, blocked in the routes
         self.planner = planner
         self.routes = routes  # None: the workcell does not know the layout (the paper's workcell)
         self.known_routes = known_routes or {}  # vehicles whose routes it knows: predicted along them
@@ -247,6 +248,11 @@ class WorkcellNode:
     def _guide(self, t: float, tick: Tick, advised: set[str]) -> list[tuple[str, Message]]:
         """Routes to (re)send and detours for stalled robots (the layout-aware workcell)."""
         assert self.routes is not None
+        if self.dispatcher is not None:  # production: a robot that stopped (a collision) stays where it is
+            for r in self._robots.values():
+                if r.mode == "done" and r.robot_id not in self._wrecks:
+                    self._wrecks.add(r.robot_id)
+                    self.routes.block(r.robot_id, r.x, r.y, r.radius, t)
         situations = [RobotSituation(id=r.robot_id, t_s=r.t_sim, x=r.x, y=r.y, goal=r.goal, radius_m=r.radius,
                                      max_speed_mps=r.max_speed, route_version=r.route_version,
                                      advised=r.mode == "subgoal" or r.robot_id in advised, done=r.mode == "done")

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from shapely.geometry import Polygon
+from shapely.geometry import LineString, Polygon
 
 from cell.polyline import cumulative_length, point_at, project
 from cell.routing import Layout, NoRouteError, PlannedRoute, plan_route
@@ -129,6 +129,7 @@ class _Track:
     s_m: float = 0.0
     history: deque = field(default_factory=deque)  # (t, s) within the window
     quiet_until_s: float = -math.inf
+    stale: bool = False  # something stopped on it: plan it again
 
 
 class RouteManager:
@@ -169,6 +170,18 @@ class RouteManager:
                 pass
         return plan_route(self.layout, start, goal, radius_m, self.config.margin_m)
 
+    def block(self, what: str, x: float, y: float, radius_m: float, t_s: float) -> None:
+        """Something stopped for good at (x, y) (a robot after a collision): routes keep round it
+        from now on, and every route that passes it is planned again at the next update."""
+        spot = Polygon(_octagon(x, y, radius_m))
+        self.layout = Layout(self.layout.walls, (*self.layout.machines, spot))
+        if self.parked is not None:
+            self.parked = Layout(self.parked.walls, (*self.parked.machines, spot))
+        for track in self._tracks.values():
+            if spot.distance(_segments(track.pts)) < radius_m + self.config.margin_m:
+                track.stale = True
+        log.info("t=%.1f s: %s stopped at (%.2f, %.2f): routes keep round it", t_s, what, x, y)
+
     def route_points(self, robot_id: str) -> np.ndarray | None:
         """The (N, 2) waypoints [m] of ``robot_id``'s current route, None before it has one."""
         track = self._tracks.get(robot_id)
@@ -180,7 +193,14 @@ class RouteManager:
         detours: list[Detour] = []
         for r in robots:
             track = self._tracks.get(r.id)
-            if track is None or track.plan.goal != tuple(r.goal):
+            if track is not None and track.stale and not r.done:
+                track.stale = False
+                try:
+                    self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="replan")
+                except NoRouteError as exc:  # the stopped robot closes the way: keep the old route
+                    log.warning("t=%.1f s: %s", t_s, exc)
+                track = self._tracks[r.id]
+            elif track is None or track.plan.goal != tuple(r.goal):
                 track = self._tracks[r.id] = self._fresh(r, t_s)
             if not r.done and self._stalled(track, r, t_s):
                 self.stalls[r.id] = self.stalls.get(r.id, 0) + 1
@@ -219,6 +239,16 @@ class RouteManager:
         return Detour(r.id, x, y, cfg.detour_speed_frac * r.max_speed_mps, t_s + cfg.detour_valid_s)
 
 
+def _octagon(x: float, y: float, radius_m: float) -> tuple[tuple[float, float], ...]:
+    """An octagon that contains the disc of ``radius_m`` at (x, y)."""
+    r = radius_m / math.cos(math.pi / 8)
+    return tuple((x + r * math.cos(a), y + r * math.sin(a)) for a in np.arange(8) * math.pi / 4 + math.pi / 8)
+
+
+def _segments(pts: np.ndarray) -> LineString:
+    return LineString(pts) if len(pts) >= 2 else LineString([pts[0], pts[0]])
+
+
 def parking_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | None:
     """``layout`` plus a block (an octagon of the vehicle's radius) where each vehicle on a known
     one-way route stops for good; None if there is none."""
@@ -226,9 +256,7 @@ def parking_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | No
     for o in known:
         if o.waypoints is None or o.repeat != "once":
             continue
-        x, y = o.waypoints[-1]
-        r = o.radius_m / math.cos(math.pi / 8)  # the octagon contains the disc
-        spots.append(tuple((x + r * math.cos(a), y + r * math.sin(a)) for a in np.arange(8) * math.pi / 4 + math.pi / 8))
+        spots.append(_octagon(*o.waypoints[-1], o.radius_m))
     if not spots:
         return None
     return Layout(layout.walls, (*layout.machines, *(Polygon(p) for p in spots)))

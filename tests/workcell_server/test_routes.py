@@ -95,3 +95,23 @@ def test_routes_keep_clear_of_where_one_way_vehicles_end_up_parked_where_they_ca
     blocked = RouteManager(corridor, parked=parking_layout(corridor, [cart]))
     assert blocked.route_from((0.0, 0.0), (10.0, 0.0), 0.25).length_m == pytest.approx(10.0)
     assert parking_layout(open_floor, [patrol]) is None
+
+
+def test_a_robot_that_stopped_for_good_is_routed_round() -> None:
+    from cell.routing import Layout
+    from workcell_server.routes import RobotSituation, RouteManager
+
+    layout = Layout.from_geometry(walls=[[(0, 0), (12, 0), (12, 4), (0, 4), (0, 0)]])
+    routes = RouteManager(layout)
+
+    def me(x: float) -> RobotSituation:
+        return RobotSituation(id="amr1", t_s=0.0, x=x, y=2.0, goal=(11.0, 2.0), radius_m=0.25, max_speed_mps=0.5,
+                              route_version=0, advised=False, done=False)
+
+    routes.update(0.0, [me(1.0)])
+    assert routes.route_points("amr1").tolist() == [[1.0, 2.0], [11.0, 2.0]]  # straight down the hall
+    routes.block("amr2", 6.0, 2.0, 0.25, 1.0)  # a wreck on the way
+    plans, _ = routes.update(1.0, [me(1.5)])
+    pts = routes.route_points("amr1")
+    assert plans and plans[0].reason == "replan" and len(pts) > 2
+    assert min(abs(p[1] - 2.0) for p in pts[1:-1]) > 0.5  # round it, not through it
