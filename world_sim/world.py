@@ -302,9 +302,7 @@ class World:
                 if self._status[i] == "running" and math.dist(self._pose[i, :2], r.goal) <= (
                     self.scenario.goal_tolerance_m
                 ):
-                    self._status[i] = "reached"
-                    self._reached_t[i] = self.t
-                    events.append(self._event("reached", i, None))
+                    events.append(self._reach(i))
         if self.t >= self.scenario.duration_s - TIME_TOL_S:
             for i in range(len(self._robots)):
                 if self._status[i] == "running":
@@ -331,12 +329,13 @@ class World:
                 events.append(self._event(kind, i, job))
         if self.jobs.settled({r.id for i, r in enumerate(self._robots) if self._status[i] == "running"}):
             # every job delivered (or lost with a robot that stopped): the shift is over
-            for i in range(len(self._robots)):
-                if self._status[i] == "running":
-                    self._status[i] = "reached"
-                    self._reached_t[i] = self.t
-                    events.append(self._event("reached", i, None))
+            events += [self._reach(i) for i in range(len(self._robots)) if self._status[i] == "running"]
         return events
+
+    def _reach(self, i: int) -> Event:
+        self._status[i] = "reached"
+        self._reached_t[i] = self.t
+        return self._event("reached", i, None)
 
     def _refresh_obstacles_only(self) -> None:
         t = self.t
