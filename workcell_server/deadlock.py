@@ -74,12 +74,11 @@ class DeadlockGuard:
 
     def update(self, t: float, robots: Sequence[FleetRobot]) -> list[Yield]:
         cfg = self.config
-        by_id = {r.id: r for r in robots}
         blocked = {r.id for r in robots if self._observe(t, r)}
         out: list[Yield] = []
         busy: set[str] = set()
-        for rid in sorted(blocked, key=lambda i: [r.id for r in robots].index(i)):
-            r = by_id[rid]
+        for r in (r for r in robots if r.id in blocked):  # in the robots' order
+            rid = r.id
             other = min((o for o in robots if o.id != rid and o.running),
                         key=lambda o: math.hypot(o.x - r.x, o.y - r.y), default=None)
             if other is None or math.hypot(other.x - r.x, other.y - r.y) > cfg.near_m or {rid, other.id} & busy:

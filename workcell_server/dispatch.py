@@ -92,10 +92,7 @@ class _Robot:
 @dataclass
 class _Job:
     spec: JobSpec
-    robot: str | None = None
-    state: str = "queued"  # queued | pickup | carrying | delivered | lost
-    t_assigned_s: float | None = None
-    bid_s: float | None = None
+    state: str = "queued"  # queued | pickup | carrying | delivered | lost (its robot: _Robot.job)
 
 
 @dataclass
@@ -183,7 +180,7 @@ class Dispatcher:
 
     def _give_back(self, job: _Job, robot_id: str) -> None:
         log.warning("%s stopped before loading %s: the job goes back to the queue", robot_id, job.spec.id)
-        job.state, job.robot = "queued", None
+        job.state = "queued"
         self.stats.returned += 1
         self._free(job)
 
@@ -213,7 +210,7 @@ class Dispatcher:
                      i, r) for i, r in enumerate(idle)]
             bid, _, winner = min(bids, key=lambda b: (b[0], b[1]))
             idle.remove(winner)
-            job.state, job.robot, job.t_assigned_s, job.bid_s = "pickup", winner.id, t, bid
+            job.state = "pickup"
             self._busy[spec.from_station] = self._busy[spec.to_station] = spec.id
             rob = self._robots[winner.id]
             rob.job = spec.id
