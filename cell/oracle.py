@@ -34,7 +34,7 @@ import numpy as np
 from cell.motion import obstacle_states
 from cell.scenario import RobotSpec, Scenario, scenario_bounds
 
-__all__ = ["OracleResult", "oracle", "oracle_robot"]
+__all__ = ["OracleResult", "grow_reach", "oracle", "oracle_robot"]
 
 CELL_M = 0.05  # [m] default grid cell
 MAX_CELLS = 4_000_000  # a larger floor is refused (ValueError): a coarser cell is needed
@@ -121,8 +121,8 @@ class _Grid:
             mask[si, sj] &= dx * dx + dy * dy > r * r
 
 
-def _grow(reach: np.ndarray, diagonal: bool) -> np.ndarray:
-    """``reach`` grown by one cell: 4-neighbours, or 8 when ``diagonal``."""
+def grow_reach(reach: np.ndarray, diagonal: bool) -> np.ndarray:
+    """``reach`` grown by one cell (staying put included): 4-neighbours, or 8 when ``diagonal``."""
     out = reach.copy()
     out[1:, :] |= reach[:-1, :]
     out[:-1, :] |= reach[1:, :]
@@ -168,7 +168,7 @@ def oracle_robot(scenario: Scenario, robot: RobotSpec, cell_m: float = CELL_M) -
     for k in range(1, n_steps + 1):
         if (reach & goal).any():
             return OracleResult(robot.id, True, (k - 1) * step_s, "reached", None, cell_m, step_s)
-        reach = _grow(reach, diagonal=bool(k % 2)) & free_at(k * step_s)
+        reach = grow_reach(reach, diagonal=bool(k % 2)) & free_at(k * step_s)
         if not reach.any():
             return OracleResult(robot.id, False, None, "trapped", k * step_s, cell_m, step_s)
     if (reach & goal).any():

@@ -38,6 +38,7 @@ from cell.routing import NoRouteError
 from cell.scenario import ObstacleSpec
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
+from workcell_server.escape import EscapeSearch
 from workcell_server.predict import Prediction, predict_agents
 from workcell_server.routes import RouteManager
 from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
@@ -64,6 +65,7 @@ class SpacetimeConfig(BaseModel):
     w_offset: float = Field(0.3, ge=0.0)  # cost per metre of offset
     w_speed: float = Field(0.2, ge=0.0)  # cost per unit of speed-fraction change
     w_contact: float = Field(100.0, ge=0.0)  # cost of a contact at once (less the later it comes)
+    w_near: float = Field(40.0, ge=0.0)  # cost of coming inside the margin at once (less the later it comes)
     w_depth: float = Field(20.0, ge=0.0)  # cost per metre-second of penetration, weighted to the sooner
     w_switch: float = Field(1.0, ge=0.0)  # cost of passing on the other side than last chosen
     w_left: float = Field(0.3, ge=0.0)  # cost per metre of offset to the left: keep right, as traffic does
@@ -74,6 +76,8 @@ class SpacetimeConfig(BaseModel):
     w_terminal: float = Field(10.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
     off_route_m: float = Field(0.6, gt=0.0)  # [m] farther off its route, a robot's candidates start a fresh one
     send_plan: bool = True  # send the chosen candidate as a time-stamped plan with the subgoal
+    escape: bool = True  # where every candidate comes inside the margin, try the escape search
+    escape_wall_margin_m: float = Field(0.15, ge=0.0)  # [m] its way keeps this from walls and machines
 
 
 @dataclass(frozen=True)
@@ -116,6 +120,8 @@ class SpacetimePlanner:
         self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
         self._nominal = self._nominal_of(self.st)
+        self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
+        self.escapes_used = 0  # decisions that took the escape search's way
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
         """One planning round; one Decision per robot, in input order."""
@@ -201,26 +207,58 @@ class SpacetimePlanner:
         # it is clear, as on most ticks, the robot is left to its route without the full search
         o, f = divmod(self._nominal, len(self.st.speed_fracs))
         nx, ny, _ = self._rollout(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
-        n_contact, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0, risk=False)
+        n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0, risk=False)
         if n_contact[0] == NEVER_S:
             self._side.pop(robot.id, None)
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
                             subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), nx[0], ny[0]
         px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
-        contact, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y,
-                                                   self._nominal)
-        cost = self._cost(path, robot, s_end, contact, depth, risk, v, self._side.get(robot.id, 0.0))  # when advising
+        contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
+                                                          x, y, self._nominal)
+        cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0))
         best = int(np.argmin(cost))
-        frac = self.st.speed_fracs[best % len(self.st.speed_fracs)]
+        bx, by = px[best], py[best]
+        speed = self.st.speed_fracs[best % len(self.st.speed_fracs)] * robot.max_speed_mps
         offset = self.st.offsets_m[best // len(self.st.speed_fracs)]
-        if offset != 0.0:
+        fallback = bool(contact[best] < NEVER_S)
+        way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v) if fallback else None
+        if way is not None:  # off the route, but clear of everyone
+            bx, by, fallback = way[:, 0], way[:, 1], False
+            speed = min(float(math.hypot(bx[0] - x, by[0] - y) / self.st.step_s), robot.max_speed_mps)
+            self.escapes_used += 1
+        elif offset != 0.0:
             self._side[robot.id] = math.copysign(1.0, offset)
-        sub = self._subgoal(px[best], py[best], path, x, y)
-        plan = self._plan(px[best], py[best], x, y, t_eff) if self.st.send_plan else None
-        return Decision(triggered=True, target_id=who, v_mps=frac * robot.max_speed_mps, omega_radps=0.0,
-                        cost=float(cost[best]), subgoal=sub, advised_speed_mps=frac * robot.max_speed_mps,
-                        valid_until_s=t_eff + self.st.valid_s, fallback=bool(contact[best] < NEVER_S), plan=plan,
-                        **base), px[best], py[best]
+        sub = self._subgoal(bx, by, path, x, y)
+        plan = self._plan(bx, by, x, y, t_eff) if self.st.send_plan else None
+        return Decision(triggered=True, target_id=who, v_mps=speed, omega_radps=0.0,
+                        cost=float(cost[best]), subgoal=sub, advised_speed_mps=speed,
+                        valid_until_s=t_eff + self.st.valid_s, fallback=fallback, plan=plan,
+                        **base), bx, by
+
+    def _escape(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
+                sure: np.ndarray, x: float, y: float, v: float) -> np.ndarray | None:
+        """The escape search's way (N, 2) for a robot none of whose candidates keeps the margin
+        (``workcell_server.escape``), with the same margins; None without one or without a layout."""
+        if not self.st.escape or self.routes is None:
+            return None
+        search = self._escapes.get(robot.radius_m)
+        if search is None:
+            obstacles = self.routes.layout.obstacles
+            if obstacles.is_empty:
+                return None
+            x0, y0, x1, y1 = obstacles.bounds
+            search = self._escapes[robot.radius_m] = EscapeSearch(
+                obstacles, (x0 - 0.5, y0 - 0.5, x1 + 0.5, y1 + 0.5), robot.radius_m, self.st.escape_wall_margin_m)
+        st = self.st
+        t = np.concatenate(([0.0], self._t))
+        fx = np.concatenate((pred.x[near][:, None], fut_x[near]), axis=1)
+        fy = np.concatenate((pred.y[near][:, None], fut_y[near]), axis=1)
+        speed = np.hypot(pred.vx[near], pred.vy[near])
+        spread = np.where(sure[near], 0.0, st.spread_mps + st.spread_of_speed * speed)
+        reach = (robot.radius_m + pred.radius_m[near][:, None] + st.margin_m
+                 + np.minimum(spread[:, None] * t[None, :], st.spread_max_m))
+        return search.plan(x, y, v, robot.goal, robot.max_speed_mps, robot.max_accel_mps2 or math.inf, t, fx, fy,
+                           reach, self._t)
 
     def _plan(self, cx: np.ndarray, cy: np.ndarray, x: float, y: float, t_eff: float) -> PlanAdvice:
         """The candidate as a plan from the robot's predicted position at ``t_eff``."""
@@ -286,13 +324,15 @@ class SpacetimePlanner:
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
                   x0: float, y0: float, nominal: int, risk: bool = True
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
-        """Per candidate: the first contact time [s] (inf: none), the time-weighted penetration
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
+        """Per candidate: the first time [s] it comes inside the margins (inf: never), the first
+        time it touches with the true radii (a real contact), the time-weighted penetration
         [m s] and the end-state risk in [0, 1] (see ``_terminal``; zeros unless ``risk``); and who
         the candidate of row ``nominal`` meets first. ``sure`` (A,): the agents whose futures are
         known (a route or a plan), the others' margins grow with time."""
         st, t = self.st, self._t
-        pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration at each step
+        pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration of the margins at each step
+        hard = np.zeros(px.shape)  # (K, N) [m] ... of the true radii (a real touch)
         who: str | None = None
         if others.size:
             dx = px[:, :, None] - fut_x[others].T[None, :, :]
@@ -302,6 +342,7 @@ class SpacetimePlanner:
             margin = st.margin_m + np.minimum(spread[None, None, :] * t[None, :, None], st.spread_max_m)
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
+            hard = np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=2))
             nom = gap[nominal] < 0.0
             if nom.any():
                 n_first = int(np.argmax(nom.any(axis=1)))
@@ -315,19 +356,19 @@ class SpacetimePlanner:
             keep = max(min(radius_m + st.wall_margin_m, here - WALL_SLACK_M), radius_m)
             wall_pen = np.maximum(keep - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
+            hard = np.maximum(hard, np.maximum(radius_m - clear, 0.0))
             if who is None and (wall_pen[nominal] > 0.0).any():
                 who = "wall"
         # a contact is the end of the run: the candidate stays in it for the rest of the horizon
         # (and a wall is a line, so a candidate through it must not look free beyond it)
         pen = np.maximum.accumulate(pen, axis=1)
-        hit = pen > 0.0
-        first = np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
+        first, first_hard = _first(pen, t), _first(np.maximum.accumulate(hard, axis=1), t)
         weight = 1.0 - t / st.horizon_s + 0.05  # sooner counts more
         depth = (pen * weight[None, :]).sum(axis=1) * st.step_s
         end_risk = np.zeros(px.shape[0])
         if risk and others.size and st.terminal_s > 0.0:
             end_risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
-        return first, depth, end_risk, who
+        return first, first_hard, depth, end_risk, who
 
     def _terminal(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> np.ndarray:
@@ -340,11 +381,13 @@ class SpacetimePlanner:
         ttc = time_to_contact(rel, rv[:, None, :] - ov[None, :, :], radius_m + pred.radius_m[others] + st.margin_m)
         return np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
-    def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, contact: np.ndarray, depth: np.ndarray,
-              risk: np.ndarray, v: float, side: float) -> np.ndarray:
+    def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, near: np.ndarray, contact: np.ndarray,
+              depth: np.ndarray, risk: np.ndarray, v: float, side: float) -> np.ndarray:
         """Route left at the horizon [m], offset, speed change and side switch, and the contact
-        terms: a contact costs ``w_contact`` the sooner it comes (whatever its depth: a touch is a
-        collision), plus its time-weighted depth and the end state's risk."""
+        terms: a real contact costs ``w_contact`` the sooner it comes (whatever its depth: a touch
+        is a collision) and coming inside the margin ``w_near`` the sooner it comes (so where no
+        candidate keeps the margin, one that still misses wins), plus the time-weighted depth and
+        the end state's risk."""
         st = self.st
         n_f = len(st.speed_fracs)
         lost = path.cum[-1] - s_end  # [m] route left at the horizon
@@ -352,10 +395,13 @@ class SpacetimePlanner:
         frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
-        touch = np.where(np.isfinite(contact), 1.0 - np.minimum(contact, st.horizon_s) / st.horizon_s + 0.05, 0.0)
         return (lost + st.w_offset * np.abs(offsets) + st.w_left * np.maximum(offsets, 0.0) + st.w_speed * change
-                + st.w_switch * switch
-                + st.w_contact * touch + st.w_depth * depth + st.w_terminal * risk)
+                + st.w_switch * switch + st.w_contact * self._soon(contact) + st.w_near * self._soon(near)
+                + st.w_depth * depth + st.w_terminal * risk)
+
+    def _soon(self, t_s: np.ndarray) -> np.ndarray:
+        """0 for no contact (inf), else from 1.05 (at once) down to 0.05 (at the horizon)."""
+        return np.where(np.isfinite(t_s), 1.0 - np.minimum(t_s, self.st.horizon_s) / self.st.horizon_s + 0.05, 0.0)
 
     def _subgoal(self, cx: np.ndarray, cy: np.ndarray, path: _Path, x: float, y: float) -> tuple[float, float]:
         """A point on the candidate ``lookahead_m`` away (the route ahead when it stands still)."""
@@ -375,3 +421,9 @@ class SpacetimePlanner:
         c = collision_index_xy(pred.x[others] - pred.x[me], pred.y[others] - pred.y[me],
                                pred.vx[me] - pred.vx[others], pred.vy[me] - pred.vy[others])
         return {pred.ids[j]: float(cj) for j, cj in zip(others.tolist(), c.tolist(), strict=True)}
+
+
+def _first(pen: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(K,) the first time [s] of ``t`` (N,) at which ``pen`` (K, N) is positive (inf: never)."""
+    hit = pen > 0.0
+    return np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)

@@ -95,7 +95,7 @@ def test_walls_count_as_contacts() -> None:
     assert d.triggered and d.subgoal is not None
     assert abs(d.subgoal[1]) <= 0.55 - 0.25  # no pulling aside into a wall of the narrow aisle
     px, py, _ = p._rollout(*p._route(robot(), 0.0, 0.0), robot(), 0.0, 0.0, 0.4)
-    contact, _, _, _ = p._contacts(px, py, p_pred(p), np.array([0]), *p_futures(p, cart), np.zeros(2, bool), 0.25,
+    contact, _, _, _, _ = p._contacts(px, py, p_pred(p), np.array([0]), *p_futures(p, cart), np.zeros(2, bool), 0.25,
                                    0.0, 0.0, p._nominal)
     n_f = len(p.st.speed_fracs)
     wide = [k for k in range(px.shape[0]) if abs(p.st.offsets_m[k // n_f]) >= 0.5 and p.st.speed_fracs[k % n_f] > 0]
