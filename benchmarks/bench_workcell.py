@@ -4,7 +4,9 @@
 Robots and movers are placed at random (seeded) in a square whose side grows with sqrt(R),
 movers biased to lie near robots and head towards them, so most robots trigger a search.
 Prints the median wall time [ms] per decide() for 1x5, 10x50 and 50x200 side by side (the space-time
-planner on an open floor, its routes the straight line to each goal).
+planner on an open floor, its routes the straight line to each goal), and then one space-time
+decision that needs the escape search (a cart overtaking in a narrow aisle with a side bay), with
+and without it.
 
     /tmp/venv/bin/python benchmarks/bench_workcell.py
     /tmp/venv/bin/python benchmarks/bench_workcell.py --repeats 50 --horizon 3
@@ -82,6 +84,36 @@ def bench_spacetime(n_robots: int, n_movers: int, repeats: int) -> tuple[float, 
     return _median_ms(planner, robots, movers, repeats)
 
 
+def bench_escape(repeats: int) -> tuple[float, float, float]:
+    """One robot caught by a faster cart in a 1.1 m aisle with a side bay: median decide() [ms]
+    with the escape search, without it, and the first call (its floor grid and goal field)."""
+    from cell.routing import Layout
+    from cell.scenario import ObstacleSpec
+    from workcell_server.routes import RobotSituation, RouteManager
+
+    layout = Layout.from_geometry(walls=[
+        [(-4.0, -0.55), (12.0, -0.55)], [(-4.0, 0.55), (1.5, 0.55), (1.5, 2.2), (2.7, 2.2), (2.7, 0.55), (12.0, 0.55)]])
+    cart = ObstacleSpec(id="cart", radius_m=0.3, speed_mps=0.8, waypoints=((-2.0, 0.0), (12.0, 0.0)), route_known=True)
+    robot = RobotView(id="amr1", t_s=0.0, x=1.0, y=0.0, theta=0.0, v=0.4, omega=0.0, goal=(10.0, 0.0),
+                      max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+    mover = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    out = []
+    for escape in (True, False):
+        routes = RouteManager(layout)
+        routes.update(0.0, [RobotSituation(id="amr1", t_s=0.0, x=1.0, y=0.0, goal=(10.0, 0.0), radius_m=0.25,
+                                           max_speed_mps=0.4, route_version=0, advised=False, done=False)])
+        planner = SpacetimePlanner(load_workcell_config(), DT_S, SpacetimeConfig(escape=escape), routes,
+                                   {"cart": cart})
+        t0 = time.perf_counter()
+        planner.decide([robot], [mover], 0.0)
+        first = 1e3 * (time.perf_counter() - t0)
+        out.append(_median_ms(planner, [robot], [mover], repeats)[0])
+        if escape:
+            assert planner.escapes, "the escape scene did not need the escape search"
+            first_escape = first
+    return out[0], out[1], first_escape
+
+
 def main(repeats: int, horizon: int) -> None:
     cfg = load_workcell_config()
     print(f"decide() median over {repeats} runs, grid {cfg.speed_grid_size}x"
@@ -94,6 +126,9 @@ def main(repeats: int, horizon: int) -> None:
         ms_st, adv = bench_spacetime(n_r, n_m, repeats)
         print(f"{f'{n_r} x {n_m}':>16} {f'{trig}/{n_r}':>10} {ms:12.2f} {ms_all:9.2f} "
               f"{ms_all / ms:6.1f} {f'{adv}/{n_r}':>19} {ms_st:7.2f}")
+    ms_esc, ms_no, first = bench_escape(repeats)
+    print(f"space-time, a decision that needs the escape search (1 x 1, aisle with a side bay): "
+          f"{ms_esc:.2f} ms with it, {ms_no:.2f} ms without (first call, floor grid and goal field: {first:.1f} ms)")
 
 
 if __name__ == "__main__":

@@ -217,6 +217,7 @@ class RunSummary(_Record):
     routes: list[RouteRecord] | None = None  # every route version the workcell planned
     route_stalls: dict[str, int] | None = None  # robot id -> stalls the workcell guided out of
     detours_sent: dict[str, int] | None = None
+    escapes: dict[str, int] | None = None  # space-time decisions that took the escape search's way, per robot
     production: Production | None = None  # transport jobs: the world's account
     dispatch: dict[str, Any] | None = None  # transport jobs: the workcell's assignments
     workcell_strategy: str | None = None
@@ -268,7 +269,7 @@ def _workcell_fields(workcell: dict[str, Any] | None) -> dict[str, Any]:
     if workcell is None:
         return {}
     keys = ("min_collision_index", "data_age_s", "intervention_episodes", "subgoals_sent", "subgoals_by_obstacle",
-            "routes", "route_stalls", "detours_sent", "dispatch")
+            "routes", "route_stalls", "detours_sent", "escapes", "dispatch")
     return {k: workcell.get(k) for k in keys}
 
 

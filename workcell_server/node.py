@@ -387,6 +387,7 @@ class WorkcellNode:
             "routes": None if self.routes is None else [p.as_dict() for p in self.routes.plans],
             "route_stalls": None if self.routes is None else dict(self.routes.stalls),
             "detours_sent": None if self.routes is None else dict(self.detours),
+            "escapes": getattr(self.planner, "escapes", None),
             "dispatch": None if self.dispatcher is None else {**self.dispatcher.as_dict(),
                                                               **(self.deadlocks.as_dict() if self.deadlocks else {})},
         }

@@ -121,7 +121,7 @@ class SpacetimePlanner:
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
         self._nominal = self._nominal_of(self.st)
         self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
-        self.escapes_used = 0  # decisions that took the escape search's way
+        self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
         """One planning round; one Decision per robot, in input order."""
@@ -225,7 +225,7 @@ class SpacetimePlanner:
         if way is not None:  # off the route, but clear of everyone
             bx, by, fallback = way[:, 0], way[:, 1], False
             speed = min(float(math.hypot(bx[0] - x, by[0] - y) / self.st.step_s), robot.max_speed_mps)
-            self.escapes_used += 1
+            self.escapes[robot.id] = self.escapes.get(robot.id, 0) + 1
         elif offset != 0.0:
             self._side[robot.id] = math.copysign(1.0, offset)
         sub = self._subgoal(bx, by, path, x, y)

@@ -30,6 +30,17 @@ class StrategyPlanner:
         self.spacetime = spacetime or SpacetimeConfig()
         self._planners: dict[float, WorkcellPlanner | VOPlanner | SpacetimePlanner] = {}
 
+    @property
+    def escapes(self) -> dict[str, int] | None:
+        """Robot id -> decisions that took the space-time escape search's way (None: another strategy)."""
+        if self.strategy != "spacetime":
+            return None
+        out: dict[str, int] = {}
+        for planner in self._planners.values():
+            for rid, n in getattr(planner, "escapes", {}).items():
+                out[rid] = out.get(rid, 0) + n
+        return out
+
     def decide(self, robots, movers, t_effect_s, dt_s):
         planner = self._planners.get(dt_s)
         if planner is None:

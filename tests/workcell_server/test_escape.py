@@ -1,0 +1,91 @@
+"""The escape search: off the route into a side bay when a faster cart comes up a narrow aisle,
+never closer than the radii and margin, within the robot's speed and acceleration; the distance
+field goes round walls; a robot with no way out gets no escape."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cell.routing import Layout
+from cell.scenario import ObstacleSpec
+from workcell_server.config import load_workcell_config
+from workcell_server.escape import EscapeSearch, _max_distance
+from workcell_server.routes import RobotSituation, RouteManager
+from workcell_server.spacetime import SpacetimeConfig, SpacetimePlanner
+from workcell_server.views import MoverView, RobotView
+
+GOAL = (10.0, 0.0)
+# a 1.1 m aisle along x with a side bay 1.2 m wide and 1.65 m deep above x = 1.5 .. 2.7
+AISLE = Layout.from_geometry(walls=[
+    [(-4.0, -0.55), (12.0, -0.55)],
+    [(-4.0, 0.55), (1.5, 0.55), (1.5, 2.2), (2.7, 2.2), (2.7, 0.55), (12.0, 0.55)],
+])
+CART = ObstacleSpec(id="cart", radius_m=0.3, speed_mps=0.8, waypoints=((-2.0, 0.0), (12.0, 0.0)), route_known=True)
+
+
+def robot(x: float = 1.0, v: float = 0.4) -> RobotView:
+    return RobotView(id="amr1", t_s=0.0, x=x, y=0.0, theta=0.0, v=v, omega=0.0, goal=GOAL, max_speed_mps=0.4,
+                     max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+
+
+def planner(**config: object) -> SpacetimePlanner:
+    routes = RouteManager(AISLE)
+    routes.update(0.0, [RobotSituation(id="amr1", t_s=0.0, x=1.0, y=0.0, goal=GOAL, radius_m=0.25,
+                                       max_speed_mps=0.4, route_version=0, advised=False, done=False)])
+    return SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(**config), routes, {"cart": CART})
+
+
+def test_pulls_into_a_side_bay_to_let_a_faster_cart_pass() -> None:
+    cart = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    p = planner()
+    (d,) = p.decide([robot()], [cart], 0.0)
+    assert d.triggered and not d.fallback and d.plan is not None and p.escapes == {"amr1": 1}
+    xy = np.array(d.plan.xy)
+    t = d.plan.dt_s * np.arange(len(xy))
+    assert xy[:, 1].max() > 0.55 + 0.25  # into the bay, clear of the aisle
+    cart_x = -2.0 + 0.8 * t
+    gap = np.hypot(xy[:, 0] - cart_x, xy[:, 1]) - (0.25 + 0.3)
+    assert gap.min() >= p.st.margin_m - 0.1  # the margin, to within the grid
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    assert np.all(step <= 0.4 * math.sqrt(2) * d.plan.dt_s + 1e-9)  # a grid diagonal at most
+
+
+def test_without_the_escape_the_same_robot_is_caught_in_the_aisle() -> None:
+    cart = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    p = planner(escape=False)
+    (d,) = p.decide([robot()], [cart], 0.0)
+    assert d.triggered and d.fallback and not p.escapes  # every sampled way meets the cart
+
+
+def search() -> EscapeSearch:
+    return EscapeSearch(AISLE.obstacles, (-4.5, -1.0, 12.5, 2.7), radius_m=0.25)
+
+
+def test_every_step_within_reach_of_the_robot() -> None:
+    t = 0.2 * np.arange(31)
+    far = np.full((1, len(t)), 50.0)  # one vehicle, far away
+    way = search().plan(1.0, 0.0, 0.0, GOAL, 0.4, 0.5, t, far, far, np.full((1, len(t)), 0.8), t[1:])
+    assert way is not None
+    moved = np.hypot(way[:, 0] - 1.0, way[:, 1])
+    limit = np.array([_max_distance(float(tk), 0.0, 0.4, 0.5) for tk in t[1:]])
+    assert np.all(moved <= limit + 0.1 * math.sqrt(2) + 1e-9)  # from rest with the acceleration limit
+    assert way[-1, 0] > 2.5  # on towards the goal
+
+
+def test_a_robot_with_no_way_out_gets_none() -> None:
+    t = 0.2 * np.arange(31)
+    on_top = np.ones((1, len(t)))  # a vehicle standing on the robot
+    assert search().plan(1.0, 0.0, 0.0, GOAL, 0.4, 0.5, t, on_top, 0 * on_top, np.full((1, len(t)), 0.8),
+                         t[1:]) is None
+
+
+def test_goal_distance_goes_round_walls() -> None:
+    s = search()
+    field = s.goal_field(GOAL)
+    assert field[s.index(*GOAL)] == 0.0
+    assert abs(field[s.index(6.0, 0.0)] - 4.0) < 0.1  # straight down the aisle
+    assert field[s.index(5.0, 1.5)] > math.dist((5.0, 1.5), GOAL) + 3.0  # behind the wall: round its end
+    bay = field[s.index(2.1, 1.6)]
+    assert bay > math.dist((2.1, 1.6), GOAL) + 0.1  # out of the bay, then down the aisle
