@@ -61,7 +61,9 @@ class RouteFollower:
         ahead = self.s_m + self.lookahead_m
         last_corner = float(self.cum[-2]) if len(self.cum) > 2 else 0.0
         goal = (float(self.waypoints[-1, 0]), float(self.waypoints[-1, 1]))
-        remaining = self.length_m - self.s_m
+        # never less than the straight line: a robot pushed off the route beside its end projects
+        # onto the end, and a goal law fed 0 m would stop it short of the goal for good
+        remaining = max(self.length_m - self.s_m, float(np.hypot(goal[0] - x, goal[1] - y)))
         if ahead >= last_corner:
             return goal, remaining
         return point_at(self.waypoints, self.cum, ahead), remaining

@@ -26,6 +26,16 @@ def test_look_ahead_point_then_the_goal_on_the_last_leg() -> None:
     assert (tx, ty) == (6.0, 7.0) and left == pytest.approx(4.5)
 
 
+def test_a_robot_beside_the_route_end_still_has_the_way_to_its_goal_left() -> None:
+    # pushed past the end of the last leg and off to the side: the projection is the end, but the
+    # goal is still 0.3 m away (a goal law fed 0 m stopped the robot there for good)
+    f = RouteFollower(1, L_ROUTE, 0.0, lookahead_m=1.0)
+    for x, y in ((3.0, 1.5), (3.0, 3.0), (5.0, 3.0), (6.0, 5.0), (6.0, 6.5)):
+        f.target(x, y)
+    (tx, ty), left = f.target(6.1, 7.3)
+    assert (tx, ty) == (6.0, 7.0) and left == pytest.approx(math.hypot(0.1, 0.3))
+
+
 def test_progress_never_jumps_to_a_later_pass() -> None:
     u = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 1.0], [0.0, 1.0]])  # there and back, 1 m apart
     f = RouteFollower(1, u, 0.0, lookahead_m=0.5)
