@@ -18,7 +18,7 @@ few numpy boolean operations per step on a window of the floor (a couple of mill
 sampler stays the first choice because it keeps to the route and is cheaper.
 
     escape = EscapeSearch(layout.obstacles, bounds, radius_m=0.25)
-    path = escape.plan(x, y, v, goal, v_max, accel, t, fut_x, fut_y, reach_m)  # (N, 2) or None
+    way = escape.plan(x, y, v, goal, v_max, accel, t, fut_x, fut_y, reach_m, t_out)  # (len(t_out), 2) or None
 """
 
 from __future__ import annotations

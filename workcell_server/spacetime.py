@@ -10,7 +10,9 @@ velocity) with the true radii plus a clearance margin, and against the walls and
 cost is the progress lost, the offset and the speed change, and a penalty that is larger the
 sooner a candidate touches something. When the nominal candidate (on the route, top speed) is
 clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
-its path with its speed as the advised speed.
+its path with its speed as the advised speed. Where every candidate comes inside the margin, an
+escape search off the route (``workcell_server.escape``: a time-expanded grid flood, into a side
+aisle or back into a bay) gives the way when it finds one clear of everyone.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
