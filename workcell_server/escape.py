@@ -35,11 +35,12 @@ from shapely.geometry.base import BaseGeometry
 
 from cell.oracle import grow_reach
 
-__all__ = ["EscapeSearch"]
+__all__ = ["WALL_SLACK_M", "EscapeSearch"]
 
 CELL_M = 0.1  # [m] grid cell
 MAX_CELLS = 2_000_000  # a larger floor gets no escape search
 GOAL_FIELDS = 16  # distance fields kept (one per goal)
+WALL_SLACK_M = 0.01  # [m] a robot inside its wall margin may come this much closer still
 _MOVES = np.array([(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1)])
 
 
@@ -131,9 +132,10 @@ class EscapeSearch:
         xs = self.x0 + h * np.arange(i0, i1 + 1)
         ys = self.y0 + h * np.arange(j0, j1 + 1)
         here = float(shapely.distance(self._obstacles, shapely.Point(x, y)))
-        keep = max(min(self.radius_m + self.wall_margin_m, here - 0.01), self.radius_m - h / 2)
+        keep = max(min(self.radius_m + self.wall_margin_m, here - WALL_SLACK_M), self.radius_m - h / 2)
         static = self.clear[si, sj] > keep
-        start = (self.index(x, y)[0] - i0, self.index(x, y)[1] - j0)
+        i, j = self.index(x, y)
+        start = (i - i0, j - j0)
         static[start] = True  # where it is now is where it is
         d_start = np.hypot(xs[:, None] - x, ys[None, :] - y)
         reach_all = np.array([_max_distance(tk, v, v_max, accel) for tk in tau]) + h

@@ -40,14 +40,13 @@ from cell.routing import NoRouteError
 from cell.scenario import ObstacleSpec
 from workcell_server.collision_index import collision_index_xy
 from workcell_server.config import WorkcellConfig
-from workcell_server.escape import EscapeSearch
+from workcell_server.escape import WALL_SLACK_M, EscapeSearch
 from workcell_server.predict import Prediction, predict_agents
 from workcell_server.routes import RouteManager
 from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
 from workcell_server.vo import time_to_contact
 
 NEVER_S = math.inf
-WALL_SLACK_M = 0.01  # [m] a robot inside its wall margin may come this much closer still
 
 
 class SpacetimeConfig(BaseModel):
@@ -251,14 +250,10 @@ class SpacetimePlanner:
             x0, y0, x1, y1 = obstacles.bounds
             search = self._escapes[robot.radius_m] = EscapeSearch(
                 obstacles, (x0 - 0.5, y0 - 0.5, x1 + 0.5, y1 + 0.5), robot.radius_m, self.st.escape_wall_margin_m)
-        st = self.st
         t = np.concatenate(([0.0], self._t))
         fx = np.concatenate((pred.x[near][:, None], fut_x[near]), axis=1)
         fy = np.concatenate((pred.y[near][:, None], fut_y[near]), axis=1)
-        speed = np.hypot(pred.vx[near], pred.vy[near])
-        spread = np.where(sure[near], 0.0, st.spread_mps + st.spread_of_speed * speed)
-        reach = (robot.radius_m + pred.radius_m[near][:, None] + st.margin_m
-                 + np.minimum(spread[:, None] * t[None, :], st.spread_max_m))
+        reach = robot.radius_m + pred.radius_m[near][:, None] + self._margins(pred, near, sure, t)
         return search.plan(x, y, v, robot.goal, robot.max_speed_mps, robot.max_accel_mps2 or math.inf, t, fx, fy,
                            reach, self._t)
 
@@ -339,9 +334,7 @@ class SpacetimePlanner:
         if others.size:
             dx = px[:, :, None] - fut_x[others].T[None, :, :]
             dy = py[:, :, None] - fut_y[others].T[None, :, :]
-            speed = np.hypot(pred.vx[others], pred.vy[others])
-            spread = np.where(sure[others], 0.0, st.spread_mps + st.spread_of_speed * speed)  # it may turn or stop
-            margin = st.margin_m + np.minimum(spread[None, None, :] * t[None, :, None], st.spread_max_m)
+            margin = self._margins(pred, others, sure, t).T[None, :, :]  # (1, N, A')
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
             hard = np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=2))
@@ -371,6 +364,15 @@ class SpacetimePlanner:
         if risk and others.size and st.terminal_s > 0.0:
             end_risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
         return first, first_hard, depth, end_risk, who
+
+    def _margins(self, pred: Prediction, agents: np.ndarray, sure: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(len(agents), len(t)) [m] the clearance kept from each agent at times ``t``: the margin,
+        widened for an agent whose future is not known (it may turn or stop) by up to
+        ``spread_max_m``. The candidates and the escape search keep the same one."""
+        st = self.st
+        speed = np.hypot(pred.vx[agents], pred.vy[agents])
+        spread = np.where(sure[agents], 0.0, st.spread_mps + st.spread_of_speed * speed)
+        return st.margin_m + np.minimum(spread[:, None] * t[None, :], st.spread_max_m)
 
     def _terminal(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> np.ndarray:
