@@ -7,7 +7,9 @@ within ``ahead_half_angle_rad`` of the heading; the robot never reverses, and br
 what comes from behind). For a command (v, omega) the robot's circle sweeps the arc of curvature
 omega / v, and :func:`contact_distances` gives, per point, the path length s [m] the centre travels
 before the rim first touches it (inf: the arc passes clear); a reading at min range says only "this
-near or nearer", so a swept one counts as touching (s = 0). A point whose range falls faster than
+near or nearer", so a swept one counts as touching (s = 0), and within
+``blind_ahead_half_angle_rad`` of the heading it is placed on the rim (at min range, a tight turn's
+arc would pass it by while the robot creeps into it). A point whose range falls faster than
 the robot's own motion explains (:func:`closing_speeds`) is taken to come down the path at that
 closing speed u, so its time to contact is s / (v + u). Then
 
@@ -37,6 +39,7 @@ __all__ = ["CollisionMonitor", "MonitorConfig", "MonitorOutput", "Sensed", "clos
 STRAIGHT_CURVATURE_PER_M = 1e-6  # [1/m] below this an arc is a straight line (1e-5 m off it after 5 m)
 MIN_SPEED_MPS = 1e-6  # [m/s] a command this slow does not translate: nothing to monitor
 BISECT_STEPS = 12  # speed resolution v / 4096
+BLIND_RIM_M = 0.0  # [m] where a reading at min range ahead is placed: on the rim
 
 Action = Literal["none", "slow", "stop"]
 
@@ -52,6 +55,7 @@ class MonitorConfig(BaseModel):
     ahead_half_angle_rad: Annotated[float, Field(gt=0.0, le=math.pi)] = math.pi / 2  # [rad] beyond: behind
     max_range_tol_m: Annotated[float, Field(ge=0.0)] = 0.05  # [m] this close to max range = nothing sensed
     min_range_tol_m: Annotated[float, Field(ge=0.0)] = 0.02  # [m] this close to min range = this near or nearer
+    blind_ahead_half_angle_rad: Annotated[float, Field(ge=0.0, le=math.pi)] = math.pi / 4  # [rad] within: at the rim
     range_rate_baseline_s: Annotated[float, Field(gt=0.0)] = 0.3  # [s] range rate against the scan this old
     min_closing_speed_mps: Annotated[float, Field(ge=0.0)] = 0.15  # [m/s] below: sonar noise, not motion
     max_closing_speed_mps: Annotated[float, Field(gt=0.0)] = 1.5  # [m/s] above: the beam changed target
@@ -166,6 +170,7 @@ class CollisionMonitor:
         self._dirs = np.column_stack([np.cos(angles), np.sin(angles)])  # (S, 2) beam axes
         bearing = np.abs(np.mod(angles + math.pi, 2.0 * math.pi) - math.pi)
         self._ahead = bearing <= cfg.ahead_half_angle_rad + 1e-9
+        self._blind_ahead = bearing <= cfg.blind_ahead_half_angle_rad + 1e-9
 
     def sense(self, ranges_m: np.ndarray, prev_ranges_m: np.ndarray | None = None, dt_s: float | None = None,
               own_speed_mps: float = 0.0) -> Sensed:
@@ -177,8 +182,11 @@ class CollisionMonitor:
         else:
             closing = closing_speeds(r, np.asarray(prev_ranges_m, dtype=np.float64), dt_s, own_speed_mps,
                                      self._dirs[:, 0], self.max_range_m, self.cfg, self.min_range_m)[idx]
-        return Sensed(points_m=(self.radius_m + r[idx, None]) * self._dirs[idx],
-                      blind=r[idx] <= self.min_range_m + self.cfg.min_range_tol_m, closing_mps=closing)
+        blind = r[idx] <= self.min_range_m + self.cfg.min_range_tol_m
+        # a reading at min range says "this near or nearer": ahead, where the robot drives into it,
+        # the point may be at the rim (placed at min range, a tight turn's arc would pass it by)
+        reach = np.where(blind & self._blind_ahead[idx], BLIND_RIM_M, r[idx])
+        return Sensed(points_m=(self.radius_m + reach[:, None]) * self._dirs[idx], blind=blind, closing_mps=closing)
 
     def contacts(self, sensed: Sensed, v_mps: float, omega_radps: float) -> np.ndarray:
         """``(N,)`` path length [m] to contact with each point on the arc of (v > 0, omega); a point at

@@ -116,6 +116,19 @@ def test_a_reading_at_min_range_ahead_stops_even_a_creeping_robot() -> None:
     assert np.isinf(m.contacts(m.sense(beside), out.v_mps, 1.0)).all()
 
 
+def test_a_reading_at_min_range_ahead_stops_a_tight_turn_into_it() -> None:
+    # a wall 0.07 m ahead reads min range; a tight left turn at 0.15 m/s would, for a point placed
+    # at min range, arc past it, and the robot crept into a machine turning like that (fms-102 at
+    # 200 ms): ahead, a reading at min range may be at the rim
+    wall_ahead = scan(s0=MIN_RANGE_M, s1=MIN_RANGE_M + 0.01, s15=MIN_RANGE_M + 0.01)
+    out = monitor().limit(wall_ahead, 0.15, 1.7, speed_mps=0.15)
+    assert (out.v_mps, out.action) == (0.0, "stop")
+    old = monitor(MonitorConfig(blind_ahead_half_angle_rad=0.0)).limit(scan(s1=MIN_RANGE_M), 0.15, -1.7, 0.15)
+    assert old.action == "none"  # placed at min range on the 22.5 deg beam, the arc passes it by
+    assert monitor().limit(scan(s1=MIN_RANGE_M), 0.15, -1.7, 0.15).action == "stop"
+    assert monitor().limit(wall_ahead, 0.0, 1.7, speed_mps=0.0).omega_radps == 1.7  # turning in place is free
+
+
 def test_objects_behind_and_beside_are_left_alone() -> None:
     m = monitor()
     behind = scan(s8=0.16, s7=0.2, s9=0.2, s6=0.3, s10=0.3)
