@@ -1,10 +1,12 @@
 """Fail safe: a workcell that dies leaves the robots on their onboard planners and a new one
 rejoins; a `kill -9` of each process, in lockstep and in real time, ends as documented with the
-trajectory kept; a frozen agent is stopped by the world."""
+trajectory kept; a frozen agent is stopped by the world, and one frozen as a vehicle comes
+head-on causes no collision."""
 
 from __future__ import annotations
 
 import json
+import math
 import signal
 import time
 
@@ -64,6 +66,30 @@ def test_an_agent_frozen_5_s_in_real_time_is_stopped_by_the_world_and_drives_on_
     end = next(i for i in range(k, len(robot)) if robot[i][1] > 0.0)  # the agent is back
     assert robot[end][0] - robot[k][0] >= 12.0  # held still for most of the 5 s (15 s of sim time at --speed 3)
     assert any(v > 0.1 for _, v in robot[end:])  # and it drives on to the goal
+
+
+def test_an_agent_frozen_as_a_vehicle_comes_head_on_causes_no_collision(procs, hub, tmp_path) -> None:
+    # real time at 2x: the 5 s freeze holds the robot still for 10 s of sim time, from t = 10 s,
+    # through the time the centres would meet on the robot's line (t ~ 17 s); the workcell has
+    # taken it aside by then and the vehicle passes the stopped robot
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    common = ["--connect", hub.endpoint, "--mode", "realtime", "--out", str(tmp_path)]
+    world = procs.start("-m", "world_sim", "head_on", "--speed", "2", *common)
+    agent = procs.start("-m", "robot_agent", "head_on", *common)
+    procs.start("-m", "workcell_server", "--cell-file", "head_on", *common)
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 100, timeout=90)
+    agent.send_signal(signal.SIGSTOP)
+    time.sleep(5.0)
+    agent.send_signal(signal.SIGCONT)
+    world.communicate(timeout=120)
+    assert world.returncode == 0  # reached, no collision
+    stats = json.loads((tmp_path / "world.json").read_text())
+    assert stats["failure"] is None and stats["command_timeouts"] >= 1 and stats["world"]["outcome"] == "reached"
+    rows = [ln.split(",") for ln in (tmp_path / "trajectory.csv").read_text().splitlines()[1:]]
+    robot = {r[0]: (float(r[4]), float(r[5])) for r in rows if r[2] == "robot"}
+    other = {r[0]: (float(r[4]), float(r[5])) for r in rows if r[2] != "robot"}
+    gap = min(math.dist(robot[k], other[k]) for k in robot.keys() & other.keys())
+    assert gap > 0.25 + 0.3  # never touched
 
 
 KILL_TICK = 20  # the kill -9 comes once the world has sent this tick
