@@ -46,6 +46,8 @@ __all__ = [
 
 SCHEMA_VERSION = 2  # newest file version; version 1 files load unchanged
 SCHEMA_VERSIONS = (1, 2)
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml, where PyYAML was built with it: ~5x faster
+
 Repeat = Literal["once", "loop", "patrol"]
 StationKind = Literal["setup", "machine", "depot", "charger"]
 VehicleKind = Literal["agv", "forklift", "cart", "person", "other"]
@@ -692,7 +694,7 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     except OSError as exc:
         raise ScenarioError(f"{label}: cannot read: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(raw)
+        data = yaml.load(raw, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader (libyaml's when built)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "<yaml>"

@@ -12,7 +12,9 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import logging
+import os
 import sys
 import threading
 import time
@@ -66,11 +68,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"deploy: {exc}", file=sys.stderr)
         return EXIT_USAGE
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        if not os.access(out, os.W_OK):
+            raise PermissionError(errno.EACCES, "Permission denied")
+    except OSError as exc:
+        print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
+        return EXIT_USAGE
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
     if args.fleet is not None:  # the processes load the fleet's scenario from the run folder
         try:
             scenario = with_fleet(scenario, args.fleet)
-            out.mkdir(parents=True, exist_ok=True)
             path = out / "scenario.yaml"
             path.write_text(yaml.safe_dump(scenario_to_yaml_dict(scenario), sort_keys=False))
         except ScenarioError as exc:

@@ -120,6 +120,12 @@ def test_bad_flags_are_usage_errors(tmp_path, capsys) -> None:
     assert not (tmp_path / "runs").exists()
 
 
+def test_run_out_where_nothing_can_be_written_is_a_usage_error(capsys) -> None:
+    assert deploy_main(["run", "table1", "--out", "/proc/fms-nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["deploy run: --out /proc/fms-nope: cannot write there (No such file or directory)"]
+
+
 @pytest.mark.parametrize("command", ["sweep", "run", "replay"])
 def test_out_that_is_a_file_is_a_usage_error(command: str, tmp_path, capsys) -> None:
     target = tmp_path / "t1"
