@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=seed, default=None, help="sensor-noise seed (default: the scenario's)")
     p.add_argument("--no-workcell", action="store_true", help="run without a workcell (do not wait for it)")
     p.add_argument("--stall-timeout", type=positive, default=30.0, help="[s] lockstep wait before giving up")
+    p.add_argument("--command-timeout", type=positive, default=WorldNodeConfig.command_timeout_s,
+                   help="[s] real time: a robot whose commands stop this long is stopped (zero speed)")
     p.add_argument("--out", type=Path, help="write trajectory.csv and world.json here")
     p.add_argument("-v", "--verbose", action="store_true")
     add_transport_args(p)
@@ -63,7 +65,7 @@ def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> Wo
     scenario = scenario or load_scenario(args.scenario)
     seed = scenario.seed if args.seed is None else args.seed
     config = WorldNodeConfig(cell=args.cell, mode=args.mode, speed=args.speed, workcell=not args.no_workcell,
-                             stall_timeout_s=args.stall_timeout)
+                             stall_timeout_s=args.stall_timeout, command_timeout_s=args.command_timeout)
     return WorldNode(config, World(scenario, seed=seed))
 
 

@@ -108,6 +108,14 @@ def test_realtime_stops_a_robot_whose_commands_stop() -> None:
     assert n.command_timeouts == 1 and n.stats(now)["command_timeouts"] == 1
 
 
+def test_the_command_timeout_is_a_flag() -> None:
+    from world_sim import main as world_main
+
+    args = world_main.build_parser().parse_args(["table1", "--mode", "realtime", "--command-timeout", "0.5"])
+    assert world_main.build_node(args).config.command_timeout_s == 0.5
+    assert world_main.build_node(world_main.build_parser().parse_args(["table1"])).config.command_timeout_s == 0.3
+
+
 def _running(workcell: bool = True) -> WorldNode:
     n = WorldNode(WorldNodeConfig(cell=CELL, workcell=workcell, workcell_timeout_s=2.0),
                   World(load_scenario("table1"), seed=0))
