@@ -130,6 +130,11 @@ class WorldNode:
             robot = self._k_cmd.get(key)
             if robot is None or msg.robot_id != robot:
                 return []
+            if msg.tick > self.world.tick:  # no agent can act on a tick the world has not sent
+                self.refused += 1
+                log.warning("command of %s for tick %d from the future (world at tick %d) refused", robot, msg.tick,
+                            self.world.tick)
+                return []
             if msg.tick == self.world.tick:
                 self._commands[robot] = msg
         elif isinstance(msg, TickDone) and key == self._k_done:

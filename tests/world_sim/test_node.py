@@ -166,3 +166,10 @@ def test_a_tick_done_from_the_future_is_refused() -> None:
     n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)
     assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 1.0) == []  # still waits for TickDone 0
     assert tick_of(n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 1.1)).tick == 2
+
+
+def test_a_command_from_the_future_is_refused_and_counted() -> None:
+    n = _running()
+    assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(10**6), 1.0) == [] and n.refused == 1
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)  # the real one still steps the world
+    assert tick_of(out).tick == 1 and n.refused == 1
