@@ -61,6 +61,13 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _make_out(out: Path) -> None:
+    """Create the run folder; OSError where it cannot be made or written."""
+    out.mkdir(parents=True, exist_ok=True)
+    if not os.access(out, os.W_OK):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.scenario)
@@ -68,24 +75,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"deploy: {exc}", file=sys.stderr)
         return EXIT_USAGE
     out = args.out or Path("runs") / f"{scenario.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        if not os.access(out, os.W_OK):
-            raise PermissionError(errno.EACCES, "Permission denied")
-    except OSError as exc:
-        print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
-        return EXIT_USAGE
     scenario_arg = args.scenario if args.scenario in list_scenarios() else str(Path(args.scenario).resolve())
     if args.fleet is not None:  # the processes load the fleet's scenario from the run folder
         try:
             scenario = with_fleet(scenario, args.fleet)
+            _make_out(out)
             path = out / "scenario.yaml"
             path.write_text(yaml.safe_dump(scenario_to_yaml_dict(scenario), sort_keys=False))
         except ScenarioError as exc:
             print(f"deploy: --fleet {args.fleet}: {exc}", file=sys.stderr)
             return EXIT_USAGE
         except OSError as exc:
-            print(f"deploy: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
+            print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
             return EXIT_USAGE
         scenario = load_scenario(path)
         scenario_arg = str(path.resolve())
@@ -105,6 +106,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         check_routes(scenario)  # a goal no robot can reach is a bad scenario, whoever drives
     except NoRouteError as exc:
         print(f"deploy: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    try:  # the last check: a usage error above leaves no folder behind
+        _make_out(out)
+    except OSError as exc:
+        print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
         return EXIT_USAGE
     options = spec.options(scenario)
     opts = RunOptions(spec, scenario, out, quiet=args.quiet, record=args.record, record_metadata=options,
