@@ -19,6 +19,7 @@ obstacles' tracks in one ObstacleTracks message (the workcell waits for every tr
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ from protocol.messages import (
 from world_sim.world import Command, World
 
 log = logging.getLogger(__name__)
+FRAME_RESEND_S = 1.0  # [s] lockstep: a frame no command came for this long is sent again
 
 
 @dataclass(frozen=True)
@@ -90,6 +92,9 @@ class WorldNode:
         self.workcell_degraded: list[dict[str, Any]] = []  # intervals it was left out
         self.late_commands = 0
         self.refused = 0  # messages refused as impossible (a TickDone from the future)
+        self.frames_resent = 0  # lockstep frames sent again because no command came for them
+        self._last_frame: list[tuple[str, Message]] = []
+        self._resent_at = -math.inf
         self.command_timeouts = 0  # robots stopped because their commands stopped (real time)
         self._cmd_at: dict[str, float] = {}  # robot id -> clock time of its last fresh command
         self.t_wall_start: float | None = None
@@ -163,7 +168,23 @@ class WorldNode:
             return self._resume_without_workcell(now)
         elif now - self._last_progress > self.config.stall_timeout_s:
             self._fail(f"lockstep stalled at tick {self.world.tick}: waiting for {', '.join(self._waiting_for())}")
+        elif self._frame_lost(now):
+            # an agent that came up as the first frame went out can miss it (its subscription not
+            # yet known where the frame was routed): the same frame again; agent and workcell
+            # act on a tick once, so a copy changes nothing for one that had it
+            self._resent_at = now
+            self.frames_resent += 1
+            log.warning("no command of %s for tick %d after %.1f s: its frame is sent again",
+                        ", ".join(self._missing_commands(self.world.tick)), self.world.tick, now - self._last_progress)
+            return list(self._last_frame)
         return []
+
+    def _frame_lost(self, now: float) -> bool:
+        """Lockstep: only commands are missing, and none came for FRAME_RESEND_S since the frame
+        (or since it was last sent again)."""
+        k = self.world.tick
+        return (bool(self._last_frame) and not self._needs_workcell(k - 1) and bool(self._missing_commands(k))
+                and now - max(self._last_progress, self._resent_at) > FRAME_RESEND_S)
 
     def next_wakeup(self) -> float | None:
         if self.config.mode == "realtime" and self.started and not self.done:
@@ -256,6 +277,7 @@ class WorldNode:
                 sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=wall, tick=k,
                 ids=tuple(o.id for o in part), x=tuple(o.x for o in part), y=tuple(o.y for o in part),
                 vx=tuple(o.vx for o in part), vy=tuple(o.vy for o in part), radius=tuple(o.radius for o in part))))
+        self._last_frame = out
         return out
 
     def _tick_message(self, t: float, k: int, wall: float, final: bool) -> Tick:
@@ -323,6 +345,7 @@ class WorldNode:
             "late_commands": self.late_commands,
             "command_timeouts": self.command_timeouts,
             "refused": self.refused,
+            "frames_resent": self.frames_resent,
             "workcell_degraded": self.workcell_degraded,
             "wall_time_s": (now - start) if start is not None else 0.0,
             "failure": self.failure,

@@ -173,3 +173,18 @@ def test_a_command_from_the_future_is_refused_and_counted() -> None:
     assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(10**6), 1.0) == [] and n.refused == 1
     out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)  # the real one still steps the world
     assert tick_of(out).tick == 1 and n.refused == 1
+
+
+def test_a_frame_no_command_came_for_is_sent_again() -> None:
+    # an agent up as the first frame went out can miss it: after FRAME_RESEND_S the same frame
+    # again, once per period, until the command comes; not while the workcell is awaited
+    n = make()
+    first = n.start(0.0) + n.on_alive("agent", "amr1", True, 0.0) + n.on_alive("workcell", "workcell", True, 0.0)
+    assert tick_of(first).tick == 0
+    assert n.on_timer(0.5) == []
+    again = n.on_timer(1.2)
+    assert [m for _, m in again] == [m for _, m in first if m.tick == 0] and n.frames_resent == 1
+    assert n.on_timer(1.5) == [] and len(n.on_timer(2.3)) == len(again) and n.frames_resent == 2
+    assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 2.4)).tick == 1
+    assert n.on_timer(4.0) == []  # now it waits for the workcell's TickDone 0, not a lost frame
+    assert n.stats(4.0)["frames_resent"] == 2
