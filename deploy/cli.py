@@ -68,6 +68,11 @@ def _make_out(out: Path) -> None:
         raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
 
 
+def _cannot_write(out: Path, exc: OSError) -> int:
+    print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
+    return EXIT_USAGE
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(args.scenario)
@@ -86,8 +91,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"deploy: --fleet {args.fleet}: {exc}", file=sys.stderr)
             return EXIT_USAGE
         except OSError as exc:
-            print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
-            return EXIT_USAGE
+            return _cannot_write(out, exc)
         scenario = load_scenario(path)
         scenario_arg = str(path.resolve())
     spec = spec_from_args(args, scenario_arg)
@@ -110,8 +114,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     try:  # the last check: a usage error above leaves no folder behind
         _make_out(out)
     except OSError as exc:
-        print(f"deploy run: --out {out}: cannot write there ({exc.strerror})", file=sys.stderr)
-        return EXIT_USAGE
+        return _cannot_write(out, exc)
     options = spec.options(scenario)
     opts = RunOptions(spec, scenario, out, quiet=args.quiet, record=args.record, record_metadata=options,
                       insecure=args.insecure)

@@ -23,6 +23,7 @@ from robot_agent import main as agent_main
 from tests.support import wait_for
 from workcell_server import main as workcell_main
 from world_sim import main as world_main
+from world_sim.recorder import read_trajectory
 
 
 def test_in_process_the_run_goes_on_without_the_workcell_and_a_new_one_rejoins() -> None:
@@ -85,9 +86,9 @@ def test_an_agent_frozen_as_a_vehicle_comes_head_on_causes_no_collision(procs, h
     assert world.returncode == 0  # reached, no collision
     stats = json.loads((tmp_path / "world.json").read_text())
     assert stats["failure"] is None and stats["command_timeouts"] >= 1 and stats["world"]["outcome"] == "reached"
-    rows = [ln.split(",") for ln in (tmp_path / "trajectory.csv").read_text().splitlines()[1:]]
-    robot = {r[0]: (float(r[4]), float(r[5])) for r in rows if r[2] == "robot"}
-    other = {r[0]: (float(r[4]), float(r[5])) for r in rows if r[2] != "robot"}
+    rows = read_trajectory(tmp_path / "trajectory.csv")
+    robot = {r["tick"]: (float(r["x"]), float(r["y"])) for r in rows if r["kind"] == "robot"}
+    other = {r["tick"]: (float(r["x"]), float(r["y"])) for r in rows if r["kind"] != "robot"}
     gap = min(math.dist(robot[k], other[k]) for k in robot.keys() & other.keys())
     assert gap > 0.25 + 0.3  # never touched
 
