@@ -17,7 +17,7 @@ from typing import Any
 
 from cell.scenario import Scenario, list_scenarios
 from protocol import keys
-from protocol.cli import add_link_args, child_argv, name, positive, seed
+from protocol.cli import Parser, add_link_args, child_argv, name, positive, seed
 from protocol.keys import Identity
 from protocol.link import BurstLoss
 from robot_agent import main as agent_main
@@ -107,7 +107,7 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def run_parser() -> argparse.ArgumentParser:
     """A parser of ``python -m deploy run`` alone."""
-    return add_run_args(argparse.ArgumentParser(prog="python -m deploy run"))
+    return add_run_args(Parser(prog="python -m deploy run"))
 
 
 def spec_from_args(args: argparse.Namespace, scenario_arg: str) -> RunSpec:

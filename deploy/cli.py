@@ -39,7 +39,7 @@ from deploy.oracle import add_oracle_parser, cmd_oracle
 from deploy.report import add_report_parser, cmd_report
 from deploy.summary import ProcessReports, build_summary, format_summary
 from deploy.sweep import add_sweep_parser, cmd_sweep
-from protocol.cli import EXIT_FAILED, EXIT_USAGE
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, Parser
 from protocol.session import install_stop_signals
 from workcell_server.routes import check_routes
 from world_sim.recorder import read_trajectory
@@ -48,7 +48,7 @@ log = logging.getLogger("deploy")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m deploy", description="Launch and run the shared-control system.")
+    p = Parser(prog="python -m deploy", description="Launch and run the shared-control system.")
     sub = p.add_subparsers(dest="command", required=True)
     add_run_args(sub.add_parser("run", help="run one scenario through world_sim, robot_agent(s) and workcell_server"))
     rp = sub.add_parser("replay", help="redraw map.png from an MCAP recording alone")

@@ -16,7 +16,6 @@ decode. Seeded: the same counts and seed give the same run.
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ import numpy as np
 from cell.scenario import load_scenario
 from deploy.children import RunSpec, child_plan
 from protocol import keys
+from protocol.cli import Parser
 from protocol.codec import ProtocolError, decode, encode
 from protocol.messages import (
     Heartbeat,
@@ -182,7 +182,7 @@ def fuzz_nodes(payloads: int, messages: int, seed: int = 0, scenario: str = "tab
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m deploy.fuzz", description=__doc__.splitlines()[0])
+    p = Parser(prog="python -m deploy.fuzz", description=__doc__.splitlines()[0])
     p.add_argument("--payloads", type=int, default=100_000)
     p.add_argument("--messages", type=int, default=10_000)
     p.add_argument("--seed", type=int, default=0)

@@ -19,6 +19,18 @@ EXIT_FAILED = 5
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")  # what a key chunk may hold (protocol.keys)
 
 
+class Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line: what is wrong, then exit 2.
+
+    argparse prints its whole usage block before the error; a user who typed one bad flag
+    wants the one line that names it. ``--help`` still prints everything. Sub-parsers made
+    with ``add_subparsers`` are of this class too.
+    """
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def _non_negative(text: str) -> float:
     try:
         value = float(text)

@@ -7,13 +7,13 @@ Example:
 
 from __future__ import annotations
 
-import argparse
 import logging
 from pathlib import Path
 
 import numpy as np
 
 from cell.geometry import sensor_angles
+from protocol.cli import Parser
 from robot_agent.fuzzy_planner import FuzzyPlanner
 
 __all__ = ["draw", "main"]
@@ -68,7 +68,7 @@ def draw(planner: FuzzyPlanner, out: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """CLI entry point."""
-    ap = argparse.ArgumentParser(prog="python -m robot_agent.inspect", description=__doc__)
+    ap = Parser(prog="python -m robot_agent.inspect", description=__doc__)
     ap.add_argument("--out", type=Path, default=Path("som_prototypes.png"), help="PNG path")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s inspect %(levelname)s %(message)s")

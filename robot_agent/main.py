@@ -18,6 +18,7 @@ from protocol import keys
 from protocol.cli import (
     EXIT_FAILED,
     EXIT_USAGE,
+    Parser,
     add_link_args,
     link_from_args,
     name,
@@ -41,7 +42,7 @@ log = logging.getLogger("robot_agent")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m robot_agent", description="Onboard computer of one AMR.")
+    p = Parser(prog="python -m robot_agent", description="Onboard computer of one AMR.")
     p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
     p.add_argument("--robot", type=name, help="robot id in the scenario (default: the first robot)")
     p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)

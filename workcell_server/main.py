@@ -19,7 +19,7 @@ from pydantic import ValidationError
 
 from cell.routing import Layout, NoRouteError
 from cell.scenario import Scenario, load_scenario
-from protocol.cli import EXIT_FAILED, EXIT_USAGE, add_link_args, link_from_args, seed
+from protocol.cli import EXIT_FAILED, EXIT_USAGE, Parser, add_link_args, link_from_args, seed
 from protocol.errors import first_error
 from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
@@ -43,7 +43,7 @@ DEFAULT_KNOWLEDGE = "layout+routes"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m workcell_server", description="The workcell computer.")
+    p = Parser(prog="python -m workcell_server", description="The workcell computer.")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--seed", type=seed, default=0, help="link seed (use the run's seed)")
     p.add_argument("--config", type=Path, help="workcell planner YAML (default: the shipped one)")

@@ -21,6 +21,7 @@ from protocol.cli import (
     EXIT_REACHED,
     EXIT_TIMEOUT,
     EXIT_USAGE,
+    Parser,
     positive,
     seed,
 )
@@ -41,7 +42,7 @@ OUTCOME_EXIT = {"reached": EXIT_REACHED, "collision": EXIT_COLLISION, "timeout":
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m world_sim", description="The simulated world (the truth).")
+    p = Parser(prog="python -m world_sim", description="The simulated world (the truth).")
     p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--speed", type=positive, default=1.0, help="real-time factor in realtime mode")

@@ -21,6 +21,7 @@ import numpy as np
 
 from cell.scenario import SonarSpec
 from deploy.tuning.sonar_scenes import random_readings
+from protocol.cli import Parser
 from robot_agent.config import PlannerConfig, TrainConfig, load_config
 from robot_agent.som import (
     Som,
@@ -103,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     """CLI entry point; prints the held-back errors and the output path."""
     cfg = load_config()
     t = cfg.som.train
-    ap = argparse.ArgumentParser(prog="python -m deploy.tuning.train_som", description=__doc__,
+    ap = Parser(prog="python -m deploy.tuning.train_som", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=t.seed, help=f"RNG seed (default {t.seed})")
     ap.add_argument("--size", type=_size, default=(cfg.som.rows, cfg.som.cols),

@@ -222,9 +222,10 @@ def test_shop_floor_routes_the_robot_through_the_aisles(procs, tmp_path) -> None
     (("table1", "--seed", "-1"), "--seed"),
     (("table1", "--cell", "a/b"), "--cell"),
 ])
-def test_bad_names_and_seeds_exit_2(procs, args, needle) -> None:
+def test_bad_names_and_seeds_exit_2_in_one_line(procs, args, needle) -> None:
     code, text = run_deploy(procs, *args)
-    assert code == 2 and needle in text
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert code == 2 and len(lines) == 1 and needle in lines[0], text
 
 
 def test_replay_of_a_file_that_is_not_mcap_exits_2_in_one_line(procs, tmp_path) -> None:
