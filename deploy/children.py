@@ -17,7 +17,7 @@ from typing import Any
 
 from cell.scenario import Scenario, list_scenarios
 from protocol import keys
-from protocol.cli import Parser, add_link_args, child_argv, name, positive, seed
+from protocol.cli import Parser, add_link_args, child_argv, name, seed, speed
 from protocol.keys import Identity
 from protocol.link import BurstLoss
 from robot_agent import main as agent_main
@@ -76,7 +76,7 @@ def add_run_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The flags of ``deploy run`` (the sweep starts each run with them, see :func:`run_parser`)."""
     p.add_argument("scenario", help=f"shipped scenario ({', '.join(list_scenarios())}) or a YAML path")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--speed", type=positive, default=1.0, help="real-time factor (realtime mode)")
+    p.add_argument("--speed", type=speed, default=1.0, help="real-time factor (realtime mode)")
     p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
     p.add_argument("--no-collision-monitor", action="store_true",
                    help="run the agents without their onboard sonar collision monitor")

@@ -7,8 +7,12 @@ bad messages, exactly), then messages that decode but are wrong (every message t
 field values, wrong robots, ticks from the past and the future, scans of the wrong length).
 No fuzzed Tick says ``final``: a forged final tick does end a node (only an authenticated bus
 keeps strangers from sending one), and a node that has ended would hear nothing more.
-Nothing may raise, and the bad-message counter must equal the number of payloads that do not
-decode. Seeded: the same counts and seed give the same run.
+Last come messages that are wrong in ways each node must catch whatever came before (a tick
+from the far future or of another step, a command or TickDone for a tick not yet sent, a scan of
+the wrong length, advice from a stranger or stamped in the far future, a report or track from
+the far future, a track under a robot's id): each must raise that node's refusal counters by
+exactly one. Nothing may raise, and the bad-message counter must equal the number of payloads
+that do not decode. Seeded: the same counts and seed give the same run.
 
     python -m deploy.fuzz --payloads 100000 --messages 10000     # the long run (about a minute)
     report = fuzz_nodes(payloads=2000, messages=500, seed=0)     # the short one, in the tests
@@ -58,6 +62,7 @@ class FuzzReport:
     undecodable: int  # of them, those the codec refuses
     messages: int  # valid-but-wrong messages fed to each node
     bad_counted: dict[str, int]  # node -> bad messages it counted
+    refusals: dict[str, tuple[int, int]]  # node -> (known-wrong messages fed, of them refused and counted)
     errors: dict[str, str | None]  # node -> the exception it raised (None: none)
     still_serving: dict[str, bool]  # node -> not ended by what it was fed (so all of it was exercised)
     wall_s: float
@@ -65,7 +70,8 @@ class FuzzReport:
     @property
     def ok(self) -> bool:
         return (all(e is None for e in self.errors.values()) and all(self.still_serving.values())
-                and all(n == self.undecodable for n in self.bad_counted.values()))
+                and all(n == self.undecodable for n in self.bad_counted.values())
+                and all(fed == counted for fed, counted in self.refusals.values()))
 
 
 def _hosts(scenario_name: str = "table1") -> dict[str, NodeHost]:
@@ -156,6 +162,48 @@ def _message(rng: np.random.Generator) -> Message:
     return Heartbeat(**h, role=str(rng.choice(["world", "agent", "workcell", "harness"])))
 
 
+FAR = 2**40  # a tick no run reaches
+
+
+def refusals(node: object) -> int:
+    """The sum of a node's counters of messages refused as wrong (not the undecodable ones)."""
+    c = getattr(node, "counters", None)
+    if c is not None:  # the agent
+        return c.refused + c.scans_refused + c.subgoals_unknown_sender + c.subgoals_invalid
+    return node.refused  # type: ignore[attr-defined]
+
+
+def _known_wrong(rng: np.random.Generator, cell: str, rid: str, sonar_count: int) -> list[tuple[str, str, Message]]:
+    """(node, key, message): each wrong whatever state the node is in, so it must be refused and counted."""
+    h = {"seq": int(rng.integers(0, 2**31)), "t_wall": 0.0}
+    far = FAR + 1000 * int(rng.integers(1, 2**20))  # never the next of another: no stream to anchor on
+    far_t = far * 0.1
+    k_tick, k_robot = keys.sim_key(cell, "tick"), (lambda leaf: keys.robot_key(cell, rid, leaf))
+    far_tick = Tick(**h, sender="world", t_sim=far_t, tick=far, dt_s=0.1, robots=(rid,), obstacles=("obs1",))
+    odd_dt = Tick(**h, sender="world", t_sim=0.0, tick=0, dt_s=0.07, robots=(rid,), obstacles=("obs1",))
+    return [
+        ("world", k_robot("cmd"), VelocityCommand(**h, sender=f"agent.{rid}", t_sim=far_t, robot_id=rid, tick=far,
+                                                  v=0.1, omega=0.0)),
+        ("world", keys.sim_key(cell, "tick_done"), TickDone(**h, sender="workcell", t_sim=far_t, tick=far)),
+        ("agent", k_tick, far_tick),
+        ("agent", k_tick, odd_dt),
+        ("agent", k_robot("sonar"), SonarScan(**h, sender="world", t_sim=0.0, robot_id=rid, tick=0,
+                                              ranges=(1.0,) * (sonar_count + 1))),
+        ("agent", k_robot("subgoal"), Subgoal(**h, sender="x", t_sim=0.0, robot_id=rid, tick=0, x=1.0, y=1.0,
+                                              advised_speed=0.1, valid_until=1.0)),
+        ("agent", k_robot("subgoal"), Subgoal(**h, sender="workcell", t_sim=far_t, robot_id=rid, tick=far, x=1.0,
+                                              y=1.0, advised_speed=0.1, valid_until=far_t + 1)),
+        ("workcell", k_tick, far_tick),
+        ("workcell", k_tick, odd_dt),
+        ("workcell", k_robot("report"), RobotReport(**h, sender=f"agent.{rid}", t_sim=far_t, robot_id=rid, tick=far,
+                                                    x=1.0, y=1.0, theta=0.0, v=0.0, omega=0.0, goal=(2.0, 2.0),
+                                                    max_speed=0.3, max_turn_rate=1.0, radius=0.25)),
+        ("workcell", keys.sim_key(cell, "tracks"), ObstacleTracks(**h, sender="world", t_sim=far_t, tick=far,
+                                                                  ids=("obs1",), x=(1.0,), y=(1.0,), vx=(0.0,),
+                                                                  vy=(0.0,), radius=(0.25,))),
+    ]
+
+
 def fuzz_nodes(payloads: int, messages: int, seed: int = 0, scenario: str = "table1") -> FuzzReport:
     """Feed every node of ``scenario`` ``payloads`` bad byte strings and ``messages`` wrong
     messages (bounded)."""
@@ -176,7 +224,19 @@ def fuzz_nodes(payloads: int, messages: int, seed: int = 0, scenario: str = "tab
             host.sample(ks[i % len(ks)], b)
         for i, b in enumerate(wrong):
             host.sample(ks[(i * 7 + 3) % len(ks)], b)
+    sc = load_scenario(scenario)
+    first = encode(Tick(sender="world", t_sim=0.0, tick=0, dt_s=sc.dt_s, robots=tuple(r.id for r in sc.robots)))
+    for name in ("agent", "workcell"):  # in a run they hold the world's first tick before anything else
+        hosts[name].sample(keys.sim_key(CELL, "tick"), first)
+    known = {n: [0, 0] for n in hosts}
+    for _ in range(max(1, messages // 10)):
+        for name, key, msg in _known_wrong(rng, CELL, sc.robots[0].id, sc.sonar.count):
+            before = refusals(hosts[name].node)
+            hosts[name].sample(key, encode(msg))
+            known[name][0] += 1
+            known[name][1] += refusals(hosts[name].node) - before == 1
     return FuzzReport(payloads, undecodable, messages, {n: h.bad.count for n, h in hosts.items()},
+                      {n: (fed, counted) for n, (fed, counted) in known.items()},
                       {n: None if h.error is None else repr(h.error) for n, h in hosts.items()},
                       {n: not h.finished for n, h in hosts.items()}, time.monotonic() - t0)
 
@@ -192,8 +252,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"fed each node {r.payloads} bad payloads ({r.undecodable} undecodable) and {r.messages} wrong messages "
           f"in {r.wall_s:.1f} s")
     for name in r.bad_counted:
-        print(f"  {name}: counted {r.bad_counted[name]} bad, error: {r.errors[name] or 'none'}, "
-              f"still serving: {r.still_serving[name]}")
+        fed, counted = r.refusals[name]
+        print(f"  {name}: counted {r.bad_counted[name]} bad, refused {counted} of {fed} known-wrong, "
+              f"error: {r.errors[name] or 'none'}, still serving: {r.still_serving[name]}")
     print("OK" if r.ok else "FAILED")
     return 0 if r.ok else 1
 

@@ -9,6 +9,7 @@ import argparse
 import math
 import re
 
+from protocol.clock import MAX_SPEED
 from protocol.link import BurstLoss, LinkImpairment
 
 EXIT_REACHED = 0
@@ -49,6 +50,14 @@ def positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
+def speed(text: str) -> float:
+    """argparse type: a real-time factor, > 0 and at most MAX_SPEED (the nodes' clock checks assume it)."""
+    value = positive(text)
+    if value > MAX_SPEED:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_SPEED:g} (times real time), got {text!r}")
     return value
 
 

@@ -85,7 +85,7 @@ def build_node(args: argparse.Namespace, scenario: Scenario | None = None) -> Ag
                          sonar_count=scenario.sonar.count, sonar_max_range_m=scenario.sonar.max_range_m,
                          sonar_min_range_m=scenario.sonar.min_range_m,
                          collision_monitor=monitor_config(args), production=scenario.has_jobs,
-                         goal_tolerance_m=scenario.goal_tolerance_m)
+                         goal_tolerance_m=scenario.goal_tolerance_m, dt_s=scenario.dt_s)
     return AgentNode(config, planner)
 
 

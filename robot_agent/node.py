@@ -27,6 +27,7 @@ import numpy as np
 from cell.geometry import sensor_angles, wrap_angle
 from cell.scenario import SonarSpec
 from protocol import keys
+from protocol.clock import TickGuard
 from protocol.link import ImpairedLink, LinkImpairment
 from protocol.messages import (
     Heartbeat,
@@ -104,6 +105,7 @@ class AgentConfig:
     collision_monitor: MonitorConfig | None = field(default_factory=MonitorConfig)  # None: off
     production: bool = False  # the scenario has transport jobs: it drives the workcell's tasks
     goal_tolerance_m: float = 0.15  # [m] the world's: a station is reached (and docked at) within it
+    dt_s: float | None = None  # [s] the scenario's step: a tick of another is refused (None: the first tick's)
 
 
 @dataclass
@@ -120,7 +122,7 @@ class AgentCounters:
     route_ticks: int = 0  # ticks steered along a route (no subgoal held)
     watchdog_stops: int = 0
     scans_refused: int = 0  # scans whose length is not the ring's
-    refused: int = 0  # impossible messages: advice from the future, a lockstep tick jump
+    refused: int = 0  # impossible messages: advice from the future, a tick jump or step back (protocol.clock)
     link_silences: int = 0  # times the workcell fell silent (no heartbeat for LINK_SILENT_S)
     monitor_slow_ticks: int = 0  # ticks the collision monitor lowered the planner's speed
     monitor_stop_ticks: int = 0  # ticks it stopped the robot (turning in place still allowed)
@@ -161,6 +163,7 @@ class AgentNode:
         self._state: RobotState | None = None
         self._scan: SonarScan | None = None
         self._tick: Tick | None = None
+        self._ticks = TickGuard(mode=config.mode, dt_s=config.dt_s)  # which ticks it believes
         self._acted_tick = -1
         self._workcell_done = -1
         self._expected_subgoals: dict[int, int] = {}  # tick -> subgoals the workcell sent us then
@@ -222,11 +225,13 @@ class AgentNode:
             self._beat_at, self._silent = now, False
             return []
         elif isinstance(msg, Tick) and key == self.k_tick:
-            last = self._tick.tick if self._tick is not None else None
-            if self.config.mode == "lockstep" and last is not None and msg.tick not in (last, last + 1):
-                self.counters.refused += 1  # lockstep ticks come one by one: a jump is not the world
-                log.warning("tick %d after tick %d refused", msg.tick, last)
+            why = self._ticks.check(msg, now)
+            if why is not None:
+                self.counters.refused += 1  # a jump, a step back or a clock the world does not keep
+                log.warning("%s: refused", why)
                 return []
+            if self._tick is not None and msg.tick < self._tick.tick:  # anchored on the world again
+                self._acted_tick = min(self._acted_tick, msg.tick - 1)
             self._tick = msg
             if msg.final:
                 self.done = True

@@ -106,11 +106,12 @@ def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> Workce
         where, problem = first_error(exc)
         flag = {"time_horizon_s": "--vo-horizon", "margin_m": "--vo-margin"}[where]
         raise ValueError(f"{flag}: {problem}") from None
-    node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)))
     if args.workcell_knows != "tracks" and cell is None:
         if not args.cell_file:
             raise ValueError(f"--workcell-knows {args.workcell_knows} needs --cell-file (or --workcell-knows tracks)")
         cell = load_scenario(args.cell_file)
+    node_conf = WorkcellNodeConfig(cell=args.cell, mode=args.mode, uplink=link_from_args(args, link_seed(args.seed)),
+                                   dt_s=cell.dt_s if cell is not None else None)
     known = {o.id: o for o in cell.obstacles if o.route_known} if cell and args.workcell_knows == "layout+routes" else {}
     routes = build_routes(args, cell, known)
     planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known)

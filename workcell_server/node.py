@@ -25,6 +25,7 @@ from cell.route_prediction import predict as predict_along_route
 from cell.routing import free_reach
 from cell.scenario import ObstacleSpec
 from protocol import keys
+from protocol.clock import TickGuard
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
 from protocol.messages import (
     MAX_PLAN_POINTS,
@@ -47,6 +48,7 @@ from workcell_server.views import Decision, MoverView, RobotView
 log = logging.getLogger(__name__)
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
 MAX_COMPENSATION_S = 0.5  # [s] the link delay advice is compensated for, at most
+FUTURE_SLACK_S = 1.0  # [s] a report or track stamped later than the newest tick by more than this is refused
 SUBGOAL_CLEARANCE_M = 0.05  # [m] beyond the robot's radius: an avoidance subgoal never leads into a wall
 
 
@@ -55,6 +57,7 @@ class WorkcellNodeConfig:
     cell: str
     mode: str = "lockstep"
     uplink: LinkImpairment = field(default_factory=LinkImpairment)
+    dt_s: float | None = None  # [s] the scenario's step: a tick of another is refused (None: the first tick's)
 
 
 class _Track(NamedTuple):
@@ -108,6 +111,7 @@ class WorkcellNode:
         self.world_gone = False  # ended because the world went away
         self._seq = 0
         self._tick: Tick | None = None
+        self._ticks = TickGuard(mode=config.mode, dt_s=config.dt_s)  # which ticks it believes
         self._worked_tick = -1
         self._raw_tick: dict[str, int] = {}  # robot id -> latest raw report tick seen
         self._uplinks: dict[str, ImpairedLink[RobotReport]] = {}
@@ -120,7 +124,7 @@ class WorkcellNode:
         self.episodes = EpisodeGrouper()  # intervention episodes of the subgoals sent
         self._triggered: dict[str, bool] = {}
         self.ticks = 0
-        self.refused = 0  # impossible messages: a track under a robot's id
+        self.refused = 0  # impossible messages: a track under a robot's id, a tick jump, a stamp from the future
         self.age_sum_s = 0.0
         self.age_max_s = 0.0
         self.age_count = 0
@@ -147,6 +151,8 @@ class WorkcellNode:
         return None
 
     def on_message(self, key: str, msg: Message, now: float) -> list[tuple[str, Message]]:
+        if isinstance(msg, (RobotReport, ObstacleTracks)) and self._from_the_future(msg):
+            return []
         if isinstance(msg, RobotReport):
             if key != keys.robot_key(self.config.cell, msg.robot_id, "report"):
                 return []
@@ -166,6 +172,13 @@ class WorkcellNode:
                 self._tracks[oid] = _Track(oid, msg.t_sim, msg.tick, msg.x[i], msg.y[i], msg.vx[i], msg.vy[i],
                                            msg.radius[i])
         elif isinstance(msg, Tick) and key == self.k_tick:
+            why = self._ticks.check(msg, now)
+            if why is not None:
+                self.refused += 1
+                log.warning("%s: refused", why)
+                return []
+            if self._tick is not None and msg.tick < self._tick.tick:  # anchored on the world again
+                self._worked_tick = min(self._worked_tick, msg.tick - 1)
             self._tick = msg
             if msg.final:
                 self.done = True
@@ -175,6 +188,16 @@ class WorkcellNode:
         return self._try_work(now)
 
     # -- logic ------------------------------------------------------------------------------
+    def _from_the_future(self, msg: RobotReport | ObstacleTracks) -> bool:
+        """Stamped later than the newest tick by more than FUTURE_SLACK_S: refused and counted.
+        (Before the first tick there is nothing to check against; the bus's access control is.)"""
+        if self._tick is None or msg.t_sim <= self._tick.t_sim + FUTURE_SLACK_S:
+            return False
+        self.refused += 1
+        log.warning("%s stamped t=%.1f s, ahead of the world (t=%.1f s), refused", msg.type, msg.t_sim,
+                    self._tick.t_sim)
+        return True
+
     def _next_seq(self) -> int:
         self._seq += 1
         return self._seq

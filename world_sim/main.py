@@ -24,6 +24,7 @@ from protocol.cli import (
     Parser,
     positive,
     seed,
+    speed,
 )
 from protocol.runtime import TransportCounters, run_node
 from protocol.session import (
@@ -45,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="python -m world_sim", description="The simulated world (the truth).")
     p.add_argument("scenario", help="shipped scenario name or path to a scenario YAML")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--speed", type=positive, default=1.0, help="real-time factor in realtime mode")
+    p.add_argument("--speed", type=speed, default=1.0, help="real-time factor in realtime mode")
     p.add_argument("--seed", type=seed, default=None, help="sensor-noise seed (default: the scenario's)")
     p.add_argument("--no-workcell", action="store_true", help="run without a workcell (do not wait for it)")
     p.add_argument("--stall-timeout", type=positive, default=30.0, help="[s] lockstep wait before giving up")

@@ -26,9 +26,9 @@ LIMITS = RobotLimits(id="amr1", goal=(3.0, 7.0), max_speed_mps=0.3, max_turn_rat
                      max_accel_mps2=0.5, radius_m=0.25)
 
 
-def node(workcell_id: str = "workcell", downlink: LinkImpairment | None = None) -> AgentNode:
+def node(workcell_id: str = "workcell", downlink: LinkImpairment | None = None, mode: str = "lockstep") -> AgentNode:
     cfg = AgentConfig(cell=CELL, robot=LIMITS, downlink=downlink or LinkImpairment(), workcell_id=workcell_id,
-                      bounds=(0.0, 0.0, 10.0, 10.0))
+                      bounds=(0.0, 0.0, 10.0, 10.0), mode=mode)
     return AgentNode(cfg, DirectPlanner())
 
 
@@ -142,7 +142,7 @@ def test_downlink_delay_applies_in_sim_time() -> None:
 
 def test_final_tick_ends_the_node() -> None:
     n = node()
-    n.on_message(keys.sim_key(CELL, "tick"), Tick(sender="world", tick=5, dt_s=0.1, final=True), 0.0)
+    n.on_message(keys.sim_key(CELL, "tick"), Tick(sender="world", tick=5, t_sim=0.5, dt_s=0.1, final=True), 0.0)
     assert n.done
 
 
@@ -186,6 +186,16 @@ def test_advice_from_the_future_and_lockstep_tick_jumps_are_refused() -> None:
                                                           robots=("amr1",), workcell=False), 0.0)
     assert jump == [] and n.counters.refused == 2
     assert frame(n, 1, workcell=False) != []  # the real next tick is served
+
+
+def test_a_realtime_tick_far_ahead_of_the_agents_clock_is_refused() -> None:
+    n = node(mode="realtime")
+    frame(n, 0, workcell=False)
+    far = Tick(sender="world", t_sim=100_000.0, tick=1_000_000, dt_s=0.1, robots=("amr1",), workcell=False,
+               mode="realtime")
+    assert n.on_message(keys.sim_key(CELL, "tick"), far, 0.0) == []
+    assert n.counters.refused == 1
+    assert frame(n, 1, workcell=False) != []  # not locked out: the world's next tick is served
 
 
 def test_a_silent_workcell_is_noticed_once_and_its_return_too() -> None:

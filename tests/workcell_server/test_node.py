@@ -135,3 +135,18 @@ def test_a_track_under_a_robots_id_is_refused_and_counted() -> None:
     out += n.on_message(keys.robot_key(CELL, "amr1", "report"), report(1, 1.0), 0.0)
     assert n.refused == 1 and n.stats()["refused"] == 1
     assert any(isinstance(m, TickDone) and m.tick == 1 for _, m in out)  # obs1's track was taken, the run goes on
+
+
+def test_tick_jumps_and_reports_or_tracks_from_the_future_are_refused_and_counted() -> None:
+    n = make(planner=True)
+    assert any(isinstance(m, TickDone) for _, m in feed(n, 0, robot_y=1.0, obs_y=5.0))
+    jump = Tick(sender="world", t_sim=100.0, tick=1000, dt_s=0.1, robots=("amr1",), obstacles=("obs1",))
+    assert n.on_message(keys.sim_key(CELL, "tick"), jump, 0.0) == []
+    far = report(1000, 1.0)  # a report of tick 1000 would let tick 1 be worked on without amr1's report
+    assert n.on_message(keys.robot_key(CELL, "amr1", "report"), far, 0.0) == []
+    ghost = track(1000, 1.5)
+    n.on_message(keys.sim_key(CELL, "tracks"), ghost, 0.0)
+    assert n.refused == 3 and n.stats()["refused"] == 3
+    assert n._raw_tick["amr1"] == 0 and n._tracks["obs1"].tick == 0
+    out = feed(n, 1, robot_y=1.03, obs_y=4.98)  # the real next tick is served as before
+    assert any(isinstance(m, TickDone) and m.tick == 1 for _, m in out)
