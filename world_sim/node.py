@@ -91,6 +91,7 @@ class WorldNode:
         self._waiting_since: float | None = None  # clock time since the workcell's TickDone of the last tick is due
         self.workcell_degraded: list[dict[str, Any]] = []  # intervals it was left out
         self.late_commands = 0
+        self.late_ticks = 0  # real time: ticks stepped more than a period after they were due
         self.refused = 0  # messages refused as impossible (a TickDone from the future)
         self.frames_resent = 0  # lockstep frames sent again because no command came for them
         self._last_frame: list[tuple[str, Message]] = []
@@ -334,6 +335,7 @@ class WorldNode:
         period = self.scenario.dt_s / self.config.speed
         self._next_step_wall += period
         if self._next_step_wall < now:  # fell behind: do not try to catch up in a burst
+            self.late_ticks += 1
             self._next_step_wall = now + period
         return self._apply(self.world.tick, now)
 
@@ -343,6 +345,7 @@ class WorldNode:
             "mode": self.config.mode,
             "ticks": self.world.tick,
             "late_commands": self.late_commands,
+            "late_ticks": self.late_ticks,
             "command_timeouts": self.command_timeouts,
             "refused": self.refused,
             "frames_resent": self.frames_resent,
