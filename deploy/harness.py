@@ -184,7 +184,9 @@ def _supervise(opts: RunOptions, endpoint: str, configs: dict[str, Path], events
                 watch.alive(*events.get(timeout=POLL_S))
             verdict = watch.verdict()
         others = [c for c in group.children if c is not watch.world]
-        if verdict[1] is None:  # the world ended the run: the others saw its final tick and are exiting
+        if verdict[1] is None or watch.world.popen.poll() is not None:
+            # the world ended the run (the others saw its final tick) or died (they see its liveliness
+            # token go): either way they are exiting by themselves
             group.wait(others, EXIT_GRACE_S)
         group.stop(others)
         group.stop([watch.world])

@@ -396,6 +396,8 @@ class WorkcellNode:
             total = total.merge(link.stats)
         return {
             "ticks": self.ticks,
+            "last_tick": self._tick.tick if self._tick is not None else None,
+            "world_gone": self.world_gone,  # it ended because the world went away (not on the final tick)
             "refused": self.refused,
             "coordination": self.planner is not None,
             "uplink": total.as_dict(),

@@ -137,6 +137,9 @@ def test_kill_9_of_the_world_keeps_the_trajectory_and_the_others_exit_within_2_s
         assert p[name].returncode == 0
     assert time.monotonic() - t0 < 2.0
     assert _last_tick(tmp_path) >= KILL_TICK - 1  # every tick up to the kill (rows are line-buffered)
+    for name in ("agent-amr1.json", "workcell.json"):  # what happened, in the files the survivors leave
+        stats = json.loads((tmp_path / name).read_text())
+        assert stats["world_gone"] is True and stats["last_tick"] >= KILL_TICK, name
 
 
 @pytest.mark.parametrize("mode", MODES)
@@ -153,3 +156,37 @@ def test_kill_9_of_the_agent_ends_the_run_as_a_failure_naming_it(procs, hub, tmp
     stats = json.loads((tmp_path / "world.json").read_text())
     assert stats["failure"].startswith("agent amr1 went away at t=")
     assert _last_tick(tmp_path) >= KILL_TICK  # every tick up to the kill
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_a_restarted_workcell_rejoins_and_advises_within_a_second_of_being_up(procs, hub, tmp_path, mode) -> None:
+    """kill -9 of the workcell, the robot on its own for a while, then a new workcell_server: from
+    its liveliness token to its first TickDone within a second; the world records both ends.
+    (Lockstep table1 is over in about a second, sooner than a process starts: there the world is
+    held with SIGSTOP while the new workcell starts, and the second counts from SIGCONT.)"""
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    alive = hub.alive_queue(keys.WORKCELL.alive_key("cell1"))
+    p = _start_cell(procs, hub, mode, tmp_path)
+    wait_for(alive, lambda item: item[1], timeout=60)  # the first workcell is up
+    wait_for(ticks, lambda item: decode(item[1]).tick >= KILL_TICK, timeout=60)
+    p["workcell"].send_signal(signal.SIGKILL)
+    p["workcell"].wait(timeout=10)
+    wait_for(alive, lambda item: not item[1], timeout=10)  # the world sees it go too
+    done = hub.queue(keys.sim_key("cell1", "tick_done"))
+    if mode == "lockstep":
+        p["world"].send_signal(signal.SIGSTOP)
+    procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", hub.endpoint, "--mode", mode,
+                "--out", str(tmp_path / "again"))
+    wait_for(alive, lambda item: item[1], timeout=60)
+    if mode == "lockstep":
+        p["world"].send_signal(signal.SIGCONT)
+    up = time.monotonic()
+    wait_for(done, lambda item: True, timeout=5)
+    assert time.monotonic() - up < 1.0  # advising again within a second of being up
+    p["world"].communicate(timeout=90)
+    assert p["world"].returncode in (0, 3, 4)
+    stats = json.loads((tmp_path / "world.json").read_text())
+    (gap,) = stats["workcell_degraded"]
+    assert gap["why"] == "went away" and gap["t_end_s"] is not None and gap["t_end_s"] > gap["t_start_s"]
+    again = json.loads((tmp_path / "again" / "workcell.json").read_text())
+    assert again["ticks"] > 10

@@ -96,6 +96,31 @@ def test_harness_leaves_no_child_when_one_is_killed(procs, tmp_path) -> None:
     assert not [pid for pid in kids if pid_alive(pid)]
 
 
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_when_the_world_is_killed_the_others_exit_by_themselves_and_the_summary_says_so(procs, tmp_path, mode) -> None:
+    out = tmp_path / "world"
+    p = procs.start("-m", "deploy", "run", "table1", "--mode", mode, "--out", str(out), "--no-map")
+    for line in p.stdout:
+        if "processes ready" in line:
+            break
+    kids = children_of(p.pid)
+    world = next(pid for pid in kids if "world_sim" in Path(f"/proc/{pid}/cmdline").read_text())
+    while not (out / "trajectory.csv").exists() or len((out / "trajectory.csv").read_text().splitlines()) < 50:
+        time.sleep(0.05)  # polling a file the world writes as it goes (bounded by the test's timeout)
+    os.kill(world, signal.SIGKILL)
+    t0 = time.monotonic()
+    rest, _ = p.communicate(timeout=30)
+    assert p.returncode == 5 and time.monotonic() - t0 < 5.0, rest
+    s = summary(out)
+    assert s["failure"].startswith("world_sim exited with code -9"), s["failure"]
+    codes = {q["name"]: q["exit_code"] for q in s["processes"]}
+    assert codes["robot_agent.amr1"] == 0 and codes["workcell_server"] == 0, codes  # they left by themselves
+    agent = json.loads((out / "agent-amr1.json").read_text())
+    assert agent["world_gone"] is True
+    assert len((out / "trajectory.csv").read_text().splitlines()) >= 50  # the trajectory up to the kill
+    assert not [pid for pid in kids if pid_alive(pid)]
+
+
 def test_ctrl_c_stops_every_child(procs, tmp_path) -> None:
     p = procs.start("-m", "deploy", "run", "table1", "--planner", "direct", "--mode", "realtime", "--out",
                     str(tmp_path / "int"), "--no-map")
