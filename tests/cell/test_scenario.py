@@ -180,6 +180,8 @@ def test_vehicle_kind_and_route_known_defaults() -> None:
     (lambda d: d["stations"][0].update(kind="warehouse"), "stations[0].kind:"),
     (lambda d: d["obstacles"][0].update(kind="robot"), "obstacles[0].kind:"),
     (lambda d: d["obstacles"][1].update(route_known=True, waypoints=None), "route_known: only a waypoint route"),
+    (lambda d: d["machines"].append({"id": "M2", "polygon": [[1.0, -2.0], [5.0, -2.0], [5.0, 2.0], [1.0, 2.0]]}),
+     "robots[0].start: robot amr1 starts inside machine M2"),
 ])
 def test_version_2_errors_name_the_field(tmp_path, mutate, message) -> None:
     d = _v2()
@@ -203,6 +205,8 @@ def test_version_1_refuses_version_2_fields(tmp_path) -> None:
     (lambda d: d.update(seed=-1), "seed: must be >= 0"),
     (lambda d: d["robots"][0].update(start=[3.0, 5.1]), "robots[0].start: robot amr1 starts touching vehicle obs1"),
     (lambda d: d.update(walls=[[[2.9, 0.0], [3.1, 0.3]]]), "robots[0].start: robot amr1 starts touching a wall"),
+    (lambda d: d["robots"].append({**d["robots"][0], "id": "amr2", "start": [3.3, 0.1]}),
+     "robots[1].start: robot amr2 starts touching robot amr1"),
 ])
 def test_unsafe_names_unbounded_runs_and_bad_starts_are_refused(tmp_path, mutate, message) -> None:
     d = _base()
