@@ -12,6 +12,7 @@ Example:
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass, field, replace
@@ -171,10 +172,13 @@ class Scenario:
 
     def wall_segments(self) -> np.ndarray:
         """All wall polylines (machines included) as ``(K, 4)`` segments ``[x1, y1, x2, y2]`` [m]."""
-        parts = [
-            np.hstack((np.asarray(w[:-1]), np.asarray(w[1:]))) for w in self.wall_polylines() if len(w) >= 2
-        ]
-        return np.vstack(parts).astype(np.float64) if parts else np.zeros((0, 4))
+        lines = [w for w in self.wall_polylines() if len(w) >= 2]
+        if not lines:
+            return np.zeros((0, 4))
+        pts = np.array([p for w in lines for p in w], dtype=np.float64)  # every point, line after line
+        starts = np.ones(len(pts) - 1, dtype=bool)
+        starts[np.cumsum([len(w) for w in lines])[:-1] - 1] = False  # a line's last point starts no segment
+        return np.hstack((pts[:-1][starts], pts[1:][starts]))
 
     def station(self, station_id: str) -> StationSpec:
         """The station ``station_id``; KeyError if there is none."""
@@ -670,15 +674,28 @@ def list_scenarios() -> list[str]:
     return sorted(p.stem for p in _scenario_dir().glob("*.yaml"))
 
 
+def _json_data(raw: str, label: str) -> Any:
+    """A JSON scenario's content (no NaN or Infinity: they are not JSON)."""
+    def constant(name: str) -> Any:
+        raise ValueError(f"{name} is not a number JSON has")
+
+    try:
+        return json.loads(raw, parse_constant=constant)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"{label}: line {exc.lineno}: JSON syntax error: {exc.msg}") from None
+    except ValueError as exc:
+        raise ScenarioError(f"{label}: {exc}") from None
+
+
 def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
-    """Load a shipped scenario by name (``"table1"``) or a YAML file by path.
+    """Load a shipped scenario by name (``"table1"``) or a YAML (or JSON, ``.json``) file by path.
 
     Raises:
-        ScenarioError: Unknown name, missing file, YAML syntax error or invalid content.
+        ScenarioError: Unknown name, missing file, YAML or JSON syntax error or invalid content.
     """
     text = os.fspath(name_or_path)
     path = Path(text)
-    is_path = path.suffix in (".yaml", ".yml") or os.sep in text or path.exists()
+    is_path = path.suffix in (".yaml", ".yml", ".json") or os.sep in text or path.exists()
     if not is_path:
         path = _scenario_dir() / f"{text}.yaml"
         if not path.is_file():
@@ -693,6 +710,8 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
         raise ScenarioError(f"{label}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from None
     except OSError as exc:
         raise ScenarioError(f"{label}: cannot read: {exc.strerror}") from None
+    if path.suffix == ".json":  # the same schema as JSON: ~50x faster to read where there are 100,000 walls
+        return scenario_from_dict(_json_data(raw, label), source=label)
     try:
         data = yaml.load(raw, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader (libyaml's when built)
     except yaml.YAMLError as exc:

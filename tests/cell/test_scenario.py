@@ -280,3 +280,28 @@ def test_a_fleet_of_n_takes_the_first_robots_or_adds_more_at_free_depots() -> No
     assert six.robots[5].max_speed_mps == s.robots[0].max_speed_mps
     with pytest.raises(ScenarioError, match="9 robots do not fit: 4 robots and 4 free depot stations"):
         with_fleet(s, 9)
+
+
+def test_a_json_scenario_is_the_same_scenario_and_its_errors_are_one_line(tmp_path) -> None:
+    import json
+
+    d = scenario_to_yaml_dict(load_scenario("shop_floor"))
+    path = tmp_path / "sf.json"
+    path.write_text(json.dumps(d))
+    s = load_scenario(path)
+    assert s.walls == load_scenario("shop_floor").walls and s.machines == load_scenario("shop_floor").machines
+    assert s.wall_segments().tolist() == load_scenario("shop_floor").wall_segments().tolist()
+    for text, needle in (('{"name": "x",\n "dt": }', "sf.json: line 2: JSON syntax error"),
+                         ('{"name": "x", "dt": NaN}', "NaN is not a number JSON has")):
+        path.write_text(text)
+        with pytest.raises(ScenarioError, match=needle) as info:
+            load_scenario(path)
+        assert "\n" not in str(info.value)
+
+
+def test_wall_segments_of_polylines_of_every_length_and_closed_machines() -> None:
+    d = _v2()
+    d["walls"] = [[[0, 0], [1, 0], [1, 1]], [[5, 5], [6, 5]], [[8, 8], [9, 8], [9, 9], [8, 9], [8, 8]]]
+    segs = scenario_from_dict(d).wall_segments().tolist()
+    assert segs == [[0, 0, 1, 0], [1, 0, 1, 1], [5, 5, 6, 5], [8, 8, 9, 8], [9, 8, 9, 9], [9, 9, 8, 9], [8, 9, 8, 8],
+                    [4.5, 5, 6, 5], [6, 5, 6, 7], [6, 7, 4.5, 7], [4.5, 7, 4.5, 5]]
