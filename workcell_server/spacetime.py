@@ -70,6 +70,10 @@ class SpacetimeConfig(BaseModel):
     w_depth: float = Field(20.0, ge=0.0)  # cost per metre-second of penetration, weighted to the sooner
     w_switch: float = Field(1.0, ge=0.0)  # cost of passing on the other side than last chosen
     w_left: float = Field(0.3, ge=0.0)  # cost per metre of offset to the left: keep right, as traffic does
+    # ... and much more where the first one met is another robot: both then keep right, a rule each
+    # follows without the other's plan (plans cross over a delayed link; sides chosen each on its
+    # own flip from round to round and meet)
+    w_left_robot: float = Field(10.0, ge=0.0)
     spread_mps: float = Field(0.1, ge=0.0)  # [m/s] growth of the margin of a vehicle without a known route
     spread_of_speed: float = Field(0.5, ge=0.0)  # ... plus this fraction of its speed per second
     spread_max_m: float = Field(0.4, ge=0.0)  # [m] ... up to this much
@@ -216,7 +220,9 @@ class SpacetimePlanner:
         px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
                                                           x, y, self._nominal)
-        cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0))
+        robots = {pred.ids[j] for j in pred.robot_rows.tolist()}
+        cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
+                          meets_robot=who in robots)
         best = int(np.argmin(cost))
         bx, by = px[best], py[best]
         speed = self.st.speed_fracs[best % len(self.st.speed_fracs)] * robot.max_speed_mps
@@ -386,8 +392,9 @@ class SpacetimePlanner:
         return np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
     def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, near: np.ndarray, contact: np.ndarray,
-              depth: np.ndarray, risk: np.ndarray, v: float, side: float) -> np.ndarray:
-        """Route left at the horizon [m], offset, speed change and side switch, and the contact
+              depth: np.ndarray, risk: np.ndarray, v: float, side: float, meets_robot: bool = False) -> np.ndarray:
+        """Route left at the horizon [m], offset (to the left: more so where it ``meets_robot``),
+        speed change and side switch, and the contact
         terms: a real contact costs ``w_contact`` the sooner it comes (whatever its depth: a touch
         is a collision) and coming inside the margin ``w_near`` the sooner it comes (so where no
         candidate keeps the margin, one that still misses wins), plus the time-weighted depth and
@@ -399,7 +406,8 @@ class SpacetimePlanner:
         frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
-        return (lost + st.w_offset * np.abs(offsets) + st.w_left * np.maximum(offsets, 0.0) + st.w_speed * change
+        w_left = st.w_left_robot if meets_robot else st.w_left
+        return (lost + st.w_offset * np.abs(offsets) + w_left * np.maximum(offsets, 0.0) + st.w_speed * change
                 + st.w_switch * switch + st.w_contact * self._soon(contact) + st.w_near * self._soon(near)
                 + st.w_depth * depth + st.w_terminal * risk)
 

@@ -153,3 +153,23 @@ def test_robots_are_planned_jointly_the_later_round_the_earlier_ones_plan() -> N
     # planned alone, without amr1's plan, amr2 would have been advised too (both would dodge)
     (alone,) = planner().decide([b], [MoverView(id="amr1", t_s=0.0, x=0.0, y=0.0, vx=0.4, vy=0.0, radius_m=0.25)], 0.0)
     assert alone.triggered
+
+
+def test_a_robot_meeting_another_robot_keeps_right_even_when_the_left_looks_as_good() -> None:
+    # head-on on near lines, amr1 0.1 m to its left of amr2's: dodging further left looks as cheap,
+    # but each robot keeping right is a rule both follow without the other's plan (over a delayed
+    # link the plans cross; sides chosen each on its own flip round to round and meet)
+    def view(rid: str, x: float, y: float, theta: float, goal: tuple[float, float]) -> RobotView:
+        return RobotView(id=rid, t_s=0.0, x=x, y=y, theta=theta, v=0.4, omega=0.0, goal=goal, max_speed_mps=0.4,
+                         max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+
+    a, b = view("amr1", 0.0, 0.1, 0.0, (10.0, 0.1)), view("amr2", 4.0, -0.1, math.pi, (-6.0, -0.1))
+    d1, _ = planner().decide([a, b], [], 0.0)
+    assert d1.triggered and d1.plan is not None and d1.plan.xy[-1][1] < 0.0  # to its right, -y
+    old = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(w_left_robot=0.3), None, {})
+    o1, _ = old.decide([a, b], [], 0.0)
+    assert o1.plan is not None and o1.plan.xy[-1][1] > 0.0  # with the vehicles' weak keep-right it went left
+    # the same for the robot planned second (priority is by id): amr1 now the one heading -x
+    a2, b2 = view("amr2", 0.0, 0.1, 0.0, (10.0, 0.1)), view("amr1", 4.0, -0.1, math.pi, (-6.0, -0.1))
+    _, e1 = planner().decide([a2, b2], [], 0.0)
+    assert e1.triggered and e1.plan is not None and e1.plan.xy[-1][1] > 0.0  # heading -x, its right is +y
