@@ -201,6 +201,9 @@ def _known_wrong(rng: np.random.Generator, cell: str, rid: str, sonar_count: int
         ("workcell", keys.sim_key(cell, "tracks"), ObstacleTracks(**h, sender="world", t_sim=far_t, tick=far,
                                                                   ids=("obs1",), x=(1.0,), y=(1.0,), vx=(0.0,),
                                                                   vy=(0.0,), radius=(0.25,))),
+        ("workcell", keys.sim_key(cell, "tracks"), ObstacleTracks(**h, sender="world", t_sim=0.0, tick=0, ids=(rid,),
+                                                                  x=(1.0,), y=(1.0,), vx=(0.0,), vy=(0.0,),
+                                                                  radius=(0.25,))),
     ]
 
 

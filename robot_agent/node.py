@@ -528,4 +528,5 @@ class AgentNode:
     def stats(self) -> dict[str, Any]:
         return {"robot_id": self.config.robot.id, "planner": self.planner.name,
                 "downlink": self.downlink.stats.as_dict(), **self.counters.__dict__,
-                "last_tick": self._tick.tick if self._tick is not None else None, "world_gone": self.world_gone}
+                "last_tick": self._tick.tick if self._tick is not None else None, "world_gone": self.world_gone,
+                "tick_reanchors": self._ticks.reanchors}

@@ -398,6 +398,7 @@ class WorkcellNode:
             "ticks": self.ticks,
             "last_tick": self._tick.tick if self._tick is not None else None,
             "world_gone": self.world_gone,  # it ended because the world went away (not on the final tick)
+            "tick_reanchors": self._ticks.reanchors,  # times it took the world's stream over a stray first tick
             "refused": self.refused,
             "coordination": self.planner is not None,
             "uplink": total.as_dict(),

@@ -11,7 +11,7 @@ def test_random_and_wrong_messages_crash_nothing_and_are_counted_exactly() -> No
     assert r.undecodable > 2000 and r.bad_counted == dict.fromkeys(("world", "agent", "workcell"), r.undecodable)
     assert all(r.still_serving.values()) and r.ok
     # every known-wrong message (a tick from the far future, a scan of the wrong length, ...) counted once
-    assert r.refusals == {"world": (200, 200), "agent": (500, 500), "workcell": (400, 400)}
+    assert r.refusals == {"world": (200, 200), "agent": (500, 500), "workcell": (500, 500)}
 
 
 def test_a_production_runs_nodes_survive_the_fuzz_too() -> None:
