@@ -710,7 +710,7 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
         raise ScenarioError(f"{label}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from None
     except OSError as exc:
         raise ScenarioError(f"{label}: cannot read: {exc.strerror}") from None
-    if path.suffix == ".json":  # the same schema as JSON: ~50x faster to read where there are 100,000 walls
+    if path.suffix == ".json":  # the same schema as JSON: 100,000 walls load ~10x faster than as YAML
         return scenario_from_dict(_json_data(raw, label), source=label)
     try:
         data = yaml.load(raw, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader (libyaml's when built)

@@ -26,6 +26,7 @@ from protocol.messages import Tick
 
 MAX_SPEED = 100.0  # the world's real-time factor at most (``python -m world_sim --speed``)
 CLOCK_SLACK_S = 1.0  # [s] sim time a real-time tick may be ahead of what the receiver's clock allows
+FUTURE_SLACK_S = 1.0  # [s] a message stamped later than the newest tick by more than this is refused
 T_SIM_TOL_S = 1e-6  # [s] t_sim and tick * dt_s this close are equal
 REANCHOR_AFTER = 3  # refused ticks in a row, one after the other, that the guard then believes
 

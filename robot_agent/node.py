@@ -27,7 +27,7 @@ import numpy as np
 from cell.geometry import sensor_angles, wrap_angle
 from cell.scenario import SonarSpec
 from protocol import keys
-from protocol.clock import TickGuard
+from protocol.clock import FUTURE_SLACK_S, TickGuard
 from protocol.link import ImpairedLink, LinkImpairment
 from protocol.messages import (
     Heartbeat,
@@ -51,7 +51,6 @@ STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
 BOUNDS_MARGIN_M = 5.0  # [m] a subgoal farther than this outside the scenario is refused
 ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
 LINK_SILENT_S = 3.0  # [s] without a workcell heartbeat: the link is silent
-FUTURE_SLACK_S = 1.0  # [s] advice stamped later than the newest tick by more than this is refused
 MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
 TIME_TOL_S = 1e-9  # [s] sim times this close are equal
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place

@@ -25,7 +25,7 @@ from cell.route_prediction import predict as predict_along_route
 from cell.routing import free_reach
 from cell.scenario import ObstacleSpec
 from protocol import keys
-from protocol.clock import TickGuard
+from protocol.clock import FUTURE_SLACK_S, TickGuard
 from protocol.link import ImpairedLink, LinkImpairment, LinkStats, derive_seed
 from protocol.messages import (
     MAX_PLAN_POINTS,
@@ -48,7 +48,6 @@ from workcell_server.views import Decision, MoverView, RobotView
 log = logging.getLogger(__name__)
 AGE_EWMA = 0.2  # smoothing of the measured report age (the link delay estimate)
 MAX_COMPENSATION_S = 0.5  # [s] the link delay advice is compensated for, at most
-FUTURE_SLACK_S = 1.0  # [s] a report or track stamped later than the newest tick by more than this is refused
 SUBGOAL_CLEARANCE_M = 0.05  # [m] beyond the robot's radius: an avoidance subgoal never leads into a wall
 
 
