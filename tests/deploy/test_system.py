@@ -161,8 +161,12 @@ def test_two_robots_through_the_processes(procs, tmp_path) -> None:
     assert s["robots"]["amr2"]["outcome"] == "reached", text
     # Clean link, seed 0: both reach (over an impaired link the cart can still hit amr1, README).
     assert code == 0 and s["robots"]["amr1"]["outcome"] == "reached", text
+    # each robot is a moving obstacle of the other: watched (its collision index) and, for one of
+    # them at least, advised round (keeping right, the other may need no advice)
+    index = s["min_collision_index"]
+    assert index["amr1"]["robot_id"] == "amr2" and index["amr2"]["robot_id"] == "amr1"
     causes = {k for ep in s["intervention_episodes"] for k in ep["obstacles"]}
-    assert {"amr1", "amr2"} <= causes  # each robot is a moving obstacle of the other
+    assert {"amr1", "amr2"} & causes
     assert s["link"]["uplink"]["sent"] >= 2 * s["ticks"]  # both robots report every tick
 
 
