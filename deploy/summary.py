@@ -195,6 +195,7 @@ class RunSummary(_Record):
     intervention_ticks: int = 0
     ticks: int | None = None
     late_commands: int | None = None
+    late_ticks: int | None = None  # real time: ticks stepped more than a period late
     command_timeouts: int | None = None  # real time: robots stopped because their commands stopped
     workcell_degraded: list[Degraded] | None = None  # when the workcell was gone or silent
     wall_time_s: float | None = None
@@ -316,6 +317,7 @@ def build_summary(options: dict[str, Any], scenario: Scenario, reports: ProcessR
         sim_time_s=ws.get("sim_time_s"), **_robot_totals(robots), production=ws.get("production"),
         interventions=sum(int(a.get("subgoals_applied", 0)) for a in agents.values()),
         ticks=world.get("ticks", ws.get("ticks")), late_commands=world.get("late_commands"),
+        late_ticks=world.get("late_ticks"),
         command_timeouts=world.get("command_timeouts"), workcell_degraded=world.get("workcell_degraded"),
         wall_time_s=round(wall_time_s, 3), sim_wall_time_s=world.get("wall_time_s"), link=link,
         subgoals={rid: SubgoalCounters(**{k: a.get(k) for k in _SUBGOAL_KEYS}) for rid, a in agents.items()},

@@ -77,6 +77,7 @@ def test_realtime_run_at_speed_5(procs, tmp_path) -> None:
     assert s["sim_wall_time_s"] == pytest.approx(sim / 5, rel=0.25)
     assert wall < sim / 5 + 20
     assert s["late_commands"] < 0.2 * s["ticks"]
+    assert s["late_ticks"] < 0.2 * s["ticks"]  # in summary.json too
 
 
 def test_harness_leaves_no_child_when_one_is_killed(procs, tmp_path) -> None:
