@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cell.scenario import load_scenario
+from cell.scenario import Scenario, load_scenario
 from deploy.children import RunSpec, child_plan
 from protocol import keys
 from protocol.cli import Parser
@@ -74,8 +74,7 @@ class FuzzReport:
                 and all(fed == counted for fed, counted in self.refusals.values()))
 
 
-def _hosts(scenario_name: str = "table1") -> dict[str, NodeHost]:
-    scenario = load_scenario(scenario_name)
+def _hosts(scenario_name: str, scenario: Scenario) -> dict[str, NodeHost]:
     children = child_plan(RunSpec(scenario_arg=scenario_name), scenario, None, None)
     world, agent, wc = children[0], children[1], children[-1]  # the world, the first robot's agent, the workcell
     nodes = {"world": world_main.build_node(world.args(), scenario),
@@ -212,7 +211,8 @@ def fuzz_nodes(payloads: int, messages: int, seed: int = 0, scenario: str = "tab
     messages (bounded)."""
     rng = np.random.default_rng([seed, 7])
     t0 = time.monotonic()
-    hosts = _hosts(scenario)
+    sc = load_scenario(scenario)
+    hosts = _hosts(scenario, sc)
     data = _payloads(rng, payloads)
     undecodable = 0
     for b in data:
@@ -227,7 +227,6 @@ def fuzz_nodes(payloads: int, messages: int, seed: int = 0, scenario: str = "tab
             host.sample(ks[i % len(ks)], b)
         for i, b in enumerate(wrong):
             host.sample(ks[(i * 7 + 3) % len(ks)], b)
-    sc = load_scenario(scenario)
     first = encode(Tick(sender="world", t_sim=0.0, tick=0, dt_s=sc.dt_s, robots=tuple(r.id for r in sc.robots)))
     for name in ("agent", "workcell"):  # in a run they hold the world's first tick before anything else
         hosts[name].sample(keys.sim_key(CELL, "tick"), first)

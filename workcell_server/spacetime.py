@@ -220,9 +220,8 @@ class SpacetimePlanner:
         px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
                                                           x, y, self._nominal)
-        robots = {pred.ids[j] for j in pred.robot_rows.tolist()}
         cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
-                          meets_robot=who in robots)
+                          meets_robot=who in pred.ids[pred.n_movers:])  # the robots are the rows after the movers
         best = int(np.argmin(cost))
         bx, by = px[best], py[best]
         speed = self.st.speed_fracs[best % len(self.st.speed_fracs)] * robot.max_speed_mps

@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_config()
     t = cfg.som.train
     ap = Parser(prog="python -m deploy.tuning.train_som", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+                formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=t.seed, help=f"RNG seed (default {t.seed})")
     ap.add_argument("--size", type=_size, default=(cfg.som.rows, cfg.som.cols),
                     help=f"map ROWSxCOLS (default {cfg.som.rows}x{cfg.som.cols})")
