@@ -2,7 +2,11 @@
 
 import sys
 
-from deploy.cli import main
+from deploy import prefork
 
 if __name__ == "__main__":
+    from deploy.cli import main  # with every child's modules
+
+    if sys.argv[1:2] == ["run"] and prefork.enabled():
+        prefork.fork_here()  # before any Zenoh session: the run's children are forks of this process
     sys.exit(main(sys.argv[1:]))

@@ -27,6 +27,7 @@ from typing import Any
 import zenoh
 
 from cell.scenario import Scenario
+from deploy import prefork
 from deploy.certs import make_certs
 from deploy.children import ChildSpec, RunSpec, child_plan
 from deploy.procs import ProcessGroup
@@ -123,33 +124,33 @@ class _Watch:
                 self.ready_s = time.monotonic() - self.t0
                 if not self.quiet:
                     log.info("all %d processes ready after %.2f s", len(self.names), self.ready_s)
-        elif self.names[who] != "world_sim" and self.world.popen.poll() is None:
+        elif self.names[who] != "world_sim" and self.world.proc.poll() is None:
             self.up.discard(who)
 
     def verdict(self) -> tuple[int, str | None] | None:
         """(exit code, failure) once the run is over, else None."""
         world = self.world
-        if world.popen.poll() is not None:
-            code = world.popen.returncode
+        if world.proc.poll() is not None:
+            code = world.proc.returncode
             if code in (EXIT_REACHED, EXIT_COLLISION, EXIT_TIMEOUT):
                 return code, None
             return EXIT_FAILED, f"world_sim exited with code {code}:\n{world.tail()}"
         # a child that ended cleanly saw the final tick; the world is about to exit too
         ended = [c for c in self.group.exited() if c is not world]
         for c in ended:  # the world carries on without the workcell: the robots drive on by themselves
-            if c.name == "workcell_server" and c.popen.returncode != 0 and c not in self._noted:
+            if c.name == "workcell_server" and c.proc.returncode != 0 and c not in self._noted:
                 self._noted.add(c)
                 log.warning("workcell_server (pid %d) died with exit code %d; the run goes on without it",
-                            c.pid, c.popen.returncode)
-        ended = [c for c in ended if c.name != "workcell_server" or c.popen.returncode == 0]
-        dead = [c for c in ended if c.popen.returncode != 0]
+                            c.pid, c.proc.returncode)
+        ended = [c for c in ended if c.name != "workcell_server" or c.proc.returncode == 0]
+        dead = [c for c in ended if c.proc.returncode != 0]
         if ended and not dead:
             self._clean_exit_at = self._clean_exit_at or time.monotonic()
             if time.monotonic() - self._clean_exit_at > FINISH_GRACE_S:
                 dead = ended
         if dead:
             c = dead[0]
-            return EXIT_FAILED, f"{c.name} (pid {c.pid}) died with exit code {c.popen.returncode}:\n{c.tail()}"
+            return EXIT_FAILED, f"{c.name} (pid {c.pid}) died with exit code {c.proc.returncode}:\n{c.tail()}"
         if self.ready_s is None and time.monotonic() - self.t0 > READY_TIMEOUT_S:
             missing = [self.names[w] for w in self.names if w not in self.up]
             return EXIT_FAILED, f"not ready after {READY_TIMEOUT_S:.0f} s: {', '.join(missing)}"
@@ -184,13 +185,13 @@ def _supervise(opts: RunOptions, endpoint: str, configs: dict[str, Path], events
                 watch.alive(*events.get(timeout=POLL_S))
             verdict = watch.verdict()
         others = [c for c in group.children if c is not watch.world]
-        if verdict[1] is None or watch.world.popen.poll() is not None:
+        if verdict[1] is None or watch.world.proc.poll() is not None:
             # the world ended the run (the others saw its final tick) or died (they see its liveliness
             # token go): either way they are exiting by themselves
             group.wait(others, EXIT_GRACE_S)
         group.stop(others)
         group.stop([watch.world])
-        processes = [{"name": c.name, "pid": c.pid, "exit_code": c.popen.returncode} for c in group.children]
+        processes = [{"name": c.name, "pid": c.pid, "exit_code": c.proc.returncode} for c in group.children]
     return verdict[0], verdict[1], processes, watch.ready_s
 
 
@@ -199,6 +200,8 @@ def run(opts: RunOptions, stop: threading.Event | None = None) -> RunResult:
     stop = stop or threading.Event()
     opts.out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
+    if prefork.enabled():
+        prefork.server()  # importing meanwhile, if this is its first run
     events: queue.SimpleQueue[tuple[str, str, bool]] = queue.SimpleQueue()
     secure = None if opts.insecure else (opts.out / "certs", [r.id for r in opts.scenario.robots], opts.spec.cell)
     hub, endpoint, configs = open_hub(secure)

@@ -8,7 +8,6 @@ make sure every one of them is gone at the end, whatever happened.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import os
 import signal
 import subprocess
@@ -17,24 +16,21 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from deploy import prefork
+from deploy.prefork import die_with_parent
+
 TERM_GRACE_S = 5.0  # [s] from SIGTERM to SIGKILL
-PR_SET_PDEATHSIG = 1
-
-
-def die_with_parent() -> None:  # runs in the child between fork and exec (Linux only)
-    with contextlib.suppress(OSError):
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 @dataclass
 class Child:
     name: str
-    popen: subprocess.Popen
+    proc: subprocess.Popen | prefork.ForkedChild
     log_path: Path
 
     @property
     def pid(self) -> int:
-        return self.popen.pid
+        return self.proc.pid
 
     def tail(self, lines: int = 15) -> str:
         try:
@@ -65,37 +61,41 @@ class ProcessGroup:
         # tenth of a child's start-up here, and no child uses one (a value the user set is kept)
         env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
         with open(log_path, "wb") as log_file:
-            popen = subprocess.Popen(
-                [sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
-                stderr=subprocess.STDOUT, env=env, start_new_session=True,
-                preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
-            )
-        child = Child(name, popen, log_path)
+            if prefork.enabled():  # forked from a pre-imported interpreter (deploy.prefork)
+                proc: subprocess.Popen | prefork.ForkedChild = prefork.server().start(
+                    module, argv, log_path, env, os.getcwd())
+            else:
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
+                    stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                    preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
+                )
+        child = Child(name, proc, log_path)
         self.children.append(child)
         return child
 
     def exited(self) -> list[Child]:
-        return [c for c in self.children if c.popen.poll() is not None]
+        return [c for c in self.children if c.proc.poll() is not None]
 
     def wait(self, children: list[Child], timeout_s: float) -> None:
         """Give ``children`` up to ``timeout_s`` to exit by themselves."""
         deadline = time.monotonic() + timeout_s
         for c in children:
             with contextlib.suppress(subprocess.TimeoutExpired):
-                c.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+                c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
 
     def stop(self, children: list[Child], grace_s: float = TERM_GRACE_S) -> None:
-        alive = [c for c in children if c.popen.poll() is None]
+        alive = [c for c in children if c.proc.poll() is None]
         for c in alive:
             with contextlib.suppress(ProcessLookupError):
-                c.popen.send_signal(signal.SIGTERM)
+                c.proc.send_signal(signal.SIGTERM)
         deadline = time.monotonic() + grace_s
         for c in alive:
             try:
-                c.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+                c.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
-                c.popen.kill()
-                c.popen.wait()
+                c.proc.kill()
+                c.proc.wait()
 
     def stop_all(self) -> None:
         self.stop(self.children)

@@ -9,14 +9,16 @@ gets a stub one with outcome ``failed``. ``stop`` ends the running ones (SIGTERM
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import threading
 from pathlib import Path
 
+from deploy import prefork
 from deploy.jobs import Job
-from deploy.procs import die_with_parent
+from deploy.prefork import die_with_parent
 from deploy.summary import RunSummary
 
 RUN_TIMEOUT_BASE_S = 60.0  # [s] wall allowance of one run on top of ...
@@ -38,7 +40,7 @@ class JobRunner:
         self.runs_dir, self.record, self.maps = runs_dir, record, maps
         self.stopping = threading.Event()
         self._lock = threading.Lock()
-        self._running: dict[int, subprocess.Popen] = {}
+        self._running: dict[int, subprocess.Popen | prefork.ForkedChild] = {}
 
     def run(self, job: Job) -> str:
         """Run ``job`` in ``runs_dir/<run id>`` and wait for it.
@@ -78,10 +80,15 @@ class JobRunner:
     def _run_process(self, job: Job, out: Path) -> tuple[int | None, str | None]:
         """Start ``deploy run`` for ``job`` and wait; (exit code, why it was ended or None)."""
         timeout = RUN_TIMEOUT_BASE_S + RUN_TIMEOUT_PER_SIM_S * job.duration_s
+        argv = job.argv(out, self.record, self.maps)
         with open(out / "deploy.log", "wb") as log_file:
-            p = subprocess.Popen(job.argv(out, self.record, self.maps), stdin=subprocess.DEVNULL, stdout=log_file,
-                                 stderr=subprocess.STDOUT, start_new_session=True,
-                                 preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
+            if prefork.enabled():  # forked from an interpreter that has imported deploy.cli
+                p: subprocess.Popen | prefork.ForkedChild = prefork.server(prefork.RUN_PRELOAD).start(
+                    "deploy", argv[3:], out / "deploy.log", dict(os.environ), os.getcwd())
+            else:
+                p = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
+                                     start_new_session=True,
+                                     preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
             with self._lock:
                 self._running[p.pid] = p
             try:
@@ -111,7 +118,7 @@ def _outcome(job: Job, out: Path, failure: str) -> str:
         return "failed"
 
 
-def _terminate(p: subprocess.Popen) -> None:
+def _terminate(p: subprocess.Popen | prefork.ForkedChild) -> None:
     """SIGTERM ``p`` (unless it has ended), and SIGKILL it after STOP_GRACE_S."""
     if p.poll() is not None:
         return

@@ -91,12 +91,15 @@ def test_two_by_two_sweep_completes_and_resumes(tmp_path) -> None:
     assert len(collect_rows(out)) == 4
 
 
-def test_a_failed_run_keeps_a_row(tmp_path, monkeypatch) -> None:
+@pytest.mark.parametrize("prefork", ["1", "0"])  # the run forked from the fork server, or an interpreter of its own
+def test_a_failed_run_keeps_a_row(tmp_path, monkeypatch, prefork) -> None:
+    monkeypatch.setenv("FMS_PREFORK", prefork)
     job = Job("short", "short", parse_variant("fuzzy+workcell"), 0.0, 0.0, 0, 10.0)
-    monkeypatch.setattr(Job, "argv", lambda self, out, record, maps: [sys.executable, "-c", "raise SystemExit(5)"])
+    monkeypatch.setattr(Job, "argv", lambda self, out, record, maps: [sys.executable, "-m", "deploy", "run", "--bad"])
     assert JobRunner(tmp_path / "runs", None, False).run(job) == "failed"
     (row,) = collect_rows(tmp_path)
-    assert row["outcome"] == "failed" and "exited with code 5" in row["failure"]
+    assert row["outcome"] == "failed" and "exited with code 2" in row["failure"]
+    assert "deploy run: error: the following arguments are required: scenario" in row["failure"]
     assert row["run_id"] == job.run_id and not row["reached"]
 
 

@@ -87,8 +87,10 @@ def test_harness_leaves_no_child_when_one_is_killed(procs, tmp_path) -> None:
     for line in p.stdout:  # readiness is an event: the harness says so
         if "processes ready" in line:
             break
-    kids = children_of(p.pid)
-    assert len(kids) == 3
+    kids = children_of(p.pid)  # the run's three processes and the fork server they were forked from
+    assert sorted(m for pid in kids for m in ("world_sim", "robot_agent", "workcell_server", "deploy.prefork")
+                  if f"-m {m}" in Path(f"/proc/{pid}/cmdline").read_text()) == [
+        "deploy.prefork", "robot_agent", "workcell_server", "world_sim"]
     agent = next(pid for pid in kids if "robot_agent" in Path(f"/proc/{pid}/cmdline").read_text())
     os.kill(agent, signal.SIGKILL)
     rest, _ = p.communicate(timeout=30)
