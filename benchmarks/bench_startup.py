@@ -5,9 +5,10 @@ Measured side by side in one run (not a test), median over ``--repeat``:
 1. the floors: a bare interpreter (``python -c pass``) and one that imports what every process
    needs whatever it does (numpy, pydantic, zenoh);
 2. each process's own imports (``python -c "import world_sim.main"`` ...) and ``deploy.cli``'s;
-3. ``ready_s`` of ``python -m deploy run table1 --insecure``: from starting the children to every
-   liveliness token up (the three start at once on this machine's cores), and the whole command's
-   wall time (its own imports, the run, the summary).
+3. ``ready_s`` of ``python -m deploy run table1 --insecure``: from the harness's start (hub, then
+   the children) to every liveliness token up, and the whole command's wall time (its own imports,
+   the run, the summary); with the children forked from the fork server (``deploy.prefork``, the
+   default) and with an interpreter started for each (``FMS_PREFORK=0``, as before it), interleaved.
 
 Target: every process ready within 0.4 s.
 
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -40,16 +42,19 @@ IMPORTS = {
 }
 
 
-def timed(argv: list[str]) -> float:
+MODES = {"forked (deploy.prefork)": "1", "an interpreter each (FMS_PREFORK=0)": "0"}
+
+
+def timed(argv: list[str], prefork: str = "1") -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, *argv], cwd=ROOT, check=True, timeout=TIMEOUT_S,
+    subprocess.run([sys.executable, *argv], cwd=ROOT, check=True, timeout=TIMEOUT_S, env=dict(os.environ, FMS_PREFORK=prefork),
                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
-def run_once(out: Path) -> tuple[float, float]:
+def run_once(out: Path, prefork: str) -> tuple[float, float]:
     """(ready_s, wall time of the whole command [s]) of one ``deploy run table1``."""
-    wall = timed(["-m", "deploy", "run", "table1", "--quiet", "--no-map", "--insecure", "--out", str(out)])
+    wall = timed(["-m", "deploy", "run", "table1", "--quiet", "--no-map", "--insecure", "--out", str(out)], prefork)
     ready = json.loads((out / "summary.json").read_text()).get("ready_s")
     if ready is None:
         raise RuntimeError(f"deploy run wrote no ready_s in {out / 'summary.json'}")
@@ -61,19 +66,24 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=5, help="runs of each measurement (default %(default)s)")
     args = ap.parse_args()
     rows: dict[str, list[float]] = {k: [] for k in IMPORTS}
-    ready, wall = [], []
+    ready: dict[str, list[float]] = {m: [] for m in MODES}
+    wall: dict[str, list[float]] = {m: [] for m in MODES}
     with tempfile.TemporaryDirectory(prefix="bench-startup-") as tmp:
         for i in range(args.repeat):  # interleaved, so that a busy moment of the machine hits all alike
             for label, code in IMPORTS.items():
                 rows[label].append(timed(["-c", code]))
-            r, w = run_once(Path(tmp) / f"run{i}")
-            ready.append(r)
-            wall.append(w)
+            for mode, flag in MODES.items():
+                r, w = run_once(Path(tmp) / f"run{i}-{flag}", flag)
+                ready[mode].append(r)
+                wall[mode].append(w)
     print(f"start-up, median of {args.repeat} [s]")
     for label, times in rows.items():
-        print(f"  {label:<34} {statistics.median(times):6.3f}")
-    print(f"  {'deploy run table1: ready_s':<34} {statistics.median(ready):6.3f}   (target <= {TARGET_READY_S})")
-    print(f"  {'deploy run table1: whole command':<34} {statistics.median(wall):6.3f}")
+        print(f"  {label:<40} {statistics.median(times):6.3f}")
+    print(f"deploy run table1 --insecure, children {' | '.join(MODES)}   [s]")
+    med = {m: (statistics.median(ready[m]), statistics.median(wall[m])) for m in MODES}
+    (fr, fw), (er, ew) = med.values()
+    print(f"  {'ready_s':<40} {fr:6.3f} | {er:6.3f}   x{er / fr:.2f}   (target <= {TARGET_READY_S})")
+    print(f"  {'whole command':<40} {fw:6.3f} | {ew:6.3f}   x{ew / fw:.2f}")
     return 0
 
 

@@ -304,6 +304,7 @@ def _run_child(request: dict, server_pid: int) -> None:
             os.kill(os.getpid(), signal.SIGTERM)
         # what ps and pkill -f show: the command line it would have had (the server's otherwise)
         setproctitle.setproctitle(" ".join([sys.executable, "-m", request["module"], *request["argv"]]))
+        os.chdir(request["cwd"])  # first: a relative log path is relative to it
         devnull = os.open(os.devnull, os.O_RDONLY)
         log = os.open(request["log"], os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
         os.dup2(devnull, 0)  # both are above 2: fds 0-2 are open in the server
@@ -313,7 +314,6 @@ def _run_child(request: dict, server_pid: int) -> None:
         os.close(log)
         os.environ.clear()
         os.environ.update(request["env"])
-        os.chdir(request["cwd"])
         sys.argv = ["-m", *request["argv"]]
         runpy.run_module(request["module"], run_name="__main__", alter_sys=True)
         code = 0

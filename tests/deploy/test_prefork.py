@@ -92,3 +92,10 @@ def test_children_die_with_the_server(tmp_path):
     assert not pid_alive(child.pid)
     with pytest.raises(RuntimeError, match="fork server"):
         _start(s, tmp_path, "code", "0")
+
+
+def test_a_relative_log_path_is_relative_to_the_childs_cwd(server, tmp_path):
+    (tmp_path / "probe_mod.py").write_text(PROBE)
+    child = server.start("probe_mod", ["code", "0"], Path("rel.log"), dict(os.environ), str(tmp_path))
+    assert child.wait(timeout=30.0) == 0
+    assert "atexit ran" in (tmp_path / "rel.log").read_text()
