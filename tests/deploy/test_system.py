@@ -170,7 +170,9 @@ def test_two_robots_through_the_processes(procs, tmp_path) -> None:
     assert index["amr1"]["robot_id"] == "amr2" and index["amr2"]["robot_id"] == "amr1"
     causes = {k for ep in s["intervention_episodes"] for k in ep["obstacles"]}
     assert {"amr1", "amr2"} & causes
-    assert s["link"]["uplink"]["sent"] >= 2 * s["ticks"]  # both robots report every tick
+    # both robots report every tick (the workcell counts the uplink as it receives it, and it may
+    # see the final tick before the two reports of the tick before it)
+    assert s["link"]["uplink"]["sent"] >= 2 * (s["ticks"] - 1)
 
 
 def test_inprocess_runner_matches_the_processes(procs, tmp_path) -> None:
