@@ -121,7 +121,7 @@ def _tls(d: Path, ident: str, listen: bool) -> dict[str, Any]:
 
 def zenoh_config(d: Path, ident: str, endpoint: str, cell: str, robots: Sequence[str], router: bool) -> dict[str, Any]:
     """The Zenoh config of ``ident``: the router listens with the ACL, the others connect."""
-    conf: dict[str, Any] = {"mode": "router" if router else "client", "scouting": {"multicast": {"enabled": False}},
+    conf: dict[str, Any] = {"mode": "router" if router else "client", "scouting": {"multicast": {"enabled": False}, "delay": 0},
                             "transport": {"link": {"tls": _tls(d, ident, router)}}}
     if router:
         conf["listen"] = {"endpoints": [endpoint]}

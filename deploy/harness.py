@@ -75,6 +75,7 @@ def hub_config(endpoint: str) -> zenoh.Config:
     conf = zenoh.Config()
     conf.insert_json5("mode", '"router"')
     conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/delay", "0")  # nothing to scout for: a router's open waits 500 ms otherwise
     conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
     return conf
 

@@ -51,6 +51,7 @@ def make_config(args: argparse.Namespace) -> zenoh.Config:
     else:
         conf = zenoh.Config()
         conf.insert_json5("scouting/multicast/enabled", "false")
+        conf.insert_json5("scouting/delay", "0")  # nothing to scout for: a router's open waits 500 ms otherwise
     mode = args.zenoh_mode
     if mode is None and not args.zenoh_config:
         mode = "router" if args.listen and not args.connect else "client"
