@@ -49,6 +49,11 @@ SCHEMA_VERSION = 2  # newest file version; version 1 files load unchanged
 SCHEMA_VERSIONS = (1, 2)
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml, where PyYAML was built with it: ~5x faster
 
+
+def safe_yaml(text: str) -> Any:
+    """``yaml.safe_load`` with libyaml's safe loader where PyYAML has it (the same data, ~5x faster)."""
+    return yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader
+
 Repeat = Literal["once", "loop", "patrol"]
 StationKind = Literal["setup", "machine", "depot", "charger"]
 VehicleKind = Literal["agv", "forklift", "cart", "person", "other"]
@@ -713,7 +718,7 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     if path.suffix == ".json":  # the same schema as JSON: 100,000 walls load ~10x faster than as YAML
         return scenario_from_dict(_json_data(raw, label), source=label)
     try:
-        data = yaml.load(raw, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader (libyaml's when built)
+        data = safe_yaml(raw)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "<yaml>"

@@ -18,6 +18,7 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from cell.scenario import safe_yaml
 from protocol.errors import first_error
 
 __all__ = [
@@ -218,7 +219,7 @@ def load_config(path: Path | None = None) -> PlannerConfig:
     """
     path = default_config_path() if path is None else Path(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = safe_yaml(path.read_text(encoding="utf-8"))
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"{path.name}: cannot read: {exc}") from exc
     return parse_config(data, source=path.name)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["infer", "rule_relation", "trapezoid"]
+__all__ = ["infer", "infer_rows", "rule_relation", "trapezoid"]
 
 _EPS = 1e-12  # denominator below which the centre of area is undefined
 
@@ -89,3 +89,21 @@ def infer(
     if total < _EPS:
         return 0.0, mu_a
     return float((mu_a @ vertices).sum() / total), mu_a
+
+
+def infer_rows(
+    mu_dr: np.ndarray,
+    safety: np.ndarray,
+    relation: np.ndarray,
+    vertices: np.ndarray,
+    aggregate: str = "sum_dr_terms",
+) -> np.ndarray:
+    """:func:`infer`'s crisp output for each row of ``mu_dr`` ``(P, L)`` at once: ``(P,)``, the
+    same operations row by row (a table is built in one call instead of P)."""
+    fire = np.minimum(np.minimum(mu_dr[:, :, None, None], safety[None, None, :, None]), relation[None])
+    mu_a = fire.max(axis=2)  # (P, L, N)
+    if aggregate == "max":
+        mu_a = mu_a.max(axis=1, keepdims=True)
+    total = mu_a.sum(axis=(1, 2))
+    fired = total >= _EPS
+    return np.where(fired, (mu_a @ vertices).sum(axis=1) / np.where(fired, total, 1.0), 0.0)

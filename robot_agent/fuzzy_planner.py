@@ -25,7 +25,7 @@ import numpy as np
 
 from cell.geometry import sensor_angles, wrap_angle
 from robot_agent.config import PlannerConfig, load_config
-from robot_agent.fuzzy import infer, rule_relation, trapezoid
+from robot_agent.fuzzy import infer, infer_rows, rule_relation, trapezoid
 from robot_agent.sectors import DepthTable, SectorGeometry, depth_value
 from robot_agent.som import Som, SomMeta, load_som
 from robot_agent.speed import cap_speed, sector_speed_fraction, speed_sector_mf
@@ -109,10 +109,8 @@ class FuzzyPlanner:
         # Open-space answer steer(phi, all sectors safe), tabulated over phi: the subgoal
         # tracker keeps only the deviation the surroundings cause from it.
         self._open_phi = np.arange(-math.pi, math.pi + _OPEN_STEP_RAD, _OPEN_STEP_RAD)
-        all_safe = np.ones(self.n_sectors)
-        self._open_steer = np.array([
-            infer(trapezoid(a, self._dr_mf), all_safe, self._relation, self._vertices,
-                  cfg.inference.aggregate)[0] for a in self._open_phi])
+        self._open_steer = infer_rows(trapezoid(self._open_phi, self._dr_mf), np.ones(self.n_sectors),
+                                      self._relation, self._vertices, cfg.inference.aggregate)
 
     @classmethod
     def from_package(

@@ -15,6 +15,7 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from cell.scenario import safe_yaml
 from protocol.errors import first_error
 
 DEFAULT_CONFIG_PATH = Path(__file__).with_name("data") / "workcell.yaml"
@@ -64,7 +65,7 @@ def load_workcell_config(path: str | Path | None = None) -> WorkcellConfig:
     """
     path = Path(path) if path is not None else DEFAULT_CONFIG_PATH
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+        raw = safe_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise WorkcellConfigError(f"{path}: cannot read workcell config: {exc}") from exc
     except yaml.YAMLError as exc:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from robot_agent.config import load_config
-from robot_agent.fuzzy import infer, rule_relation, trapezoid
+from robot_agent.fuzzy import infer, infer_rows, rule_relation, trapezoid
 
 skfuzzy = pytest.importorskip("skfuzzy")
 from skfuzzy import control as ctrl  # noqa: E402
@@ -50,6 +50,18 @@ def test_no_rule_fires_gives_zero() -> None:
     relation = rule_relation(np.zeros((2, 2), int), np.ones((2, 2)), 2)
     steer, _ = infer(np.zeros(2), np.ones(2), relation, np.array([-1.0, 1.0]))
     assert steer == 0.0
+
+
+@pytest.mark.parametrize("aggregate", ["sum_dr_terms", "max"])
+def test_infer_rows_is_infer_row_by_row(aggregate) -> None:
+    rng = np.random.default_rng(7)
+    relation = rule_relation(rng.integers(0, 5, (7, 7)), rng.uniform(0, 1, (7, 7)), 5)
+    vertices = np.linspace(-60.0, 60.0, 5)
+    mu_dr = rng.uniform(0, 1, (40, 7)) * (rng.uniform(0, 1, (40, 7)) > 0.3)
+    mu_dr[3] = 0.0  # no rule fires: 0, as infer says
+    safety = rng.uniform(0, 1, 7)
+    rows = [infer(m, safety, relation, vertices, aggregate)[0] for m in mu_dr]
+    assert np.array_equal(infer_rows(mu_dr, safety, relation, vertices, aggregate), rows)
 
 
 def _rect(x: np.ndarray, centre: float) -> np.ndarray:
