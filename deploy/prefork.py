@@ -37,9 +37,10 @@ import threading
 import time
 from pathlib import Path
 
-# what every child of a run imports (the modules behind ``python -m world_sim`` etc.)
-PRELOAD = ("world_sim.main", "robot_agent.main", "workcell_server.main")
-RUN_PRELOAD = ("deploy.cli",)  # what ``python -m deploy run`` imports (a sweep forks its runs)
+# what every child of a run imports: the modules behind ``python -m world_sim`` etc., and what a
+# standalone process imports only once it needs it (the fuzzy planner; networkx for routes)
+PRELOAD = ("world_sim.main", "robot_agent.main", "workcell_server.main", "robot_agent.fuzzy_planner", "networkx")
+RUN_PRELOAD = ("deploy.cli", *PRELOAD)  # what ``python -m deploy run`` imports (a sweep forks its runs)
 PR_SET_PDEATHSIG = 1
 START_TIMEOUT_S = 60.0  # [s] for the server's imports and one fork
 
@@ -209,8 +210,9 @@ def server(preload: tuple[str, ...] = PRELOAD) -> Server:
 
 
 def fork_here() -> None:
-    """Make a fork of this process its fork server for every preload (everything it has imported is
-    imported there too). Only before this process opens a Zenoh session."""
+    """Import :data:`PRELOAD` and make a fork of this process its fork server for every preload
+    (everything it has imported is imported there too). Only before this process opens a Zenoh session."""
+    _import(PRELOAD)
     with _servers_lock:
         _servers[()] = Server.fork_here()
 
@@ -223,10 +225,14 @@ def serve(preload: list[str]) -> None:
     until stdin closes; each reply and exit notice is a JSON line on stdout."""
     die_with_parent()
     _set_title(f"fork server of pid {os.getppid()}, {', '.join(preload) or 'nothing'} imported")
-    for module in preload:  # a module that fails here fails in the child too, where its log shows why
+    _import(preload)
+    _serve(sys.stdin.fileno(), sys.stdout.fileno())
+
+
+def _import(modules) -> None:
+    for module in modules:  # a module that fails here fails in the child too, where its log shows why
         with contextlib.suppress(Exception):
             __import__(module)
-    _serve(sys.stdin.fileno(), sys.stdout.fileno())
 
 
 def _serve(requests: int, replies: int) -> None:
