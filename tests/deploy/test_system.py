@@ -49,11 +49,13 @@ def test_table1_direct_without_workcell_collides_with_obs1(procs, tmp_path) -> N
     assert "COLLISION" in text
 
 
-def test_lockstep_is_deterministic_through_the_impaired_link(procs, tmp_path) -> None:
+def test_lockstep_is_deterministic_through_the_impaired_link(procs, tmp_path, monkeypatch) -> None:
+    """Twice: the children forked from the fork server, then each its own interpreter (FMS_PREFORK=0)."""
     args = ("table1", "--planner", "direct", "--latency-ms", "200", "--jitter-ms", "50", "--loss", "0.1",
             "--seed", "7", "--no-map")
     a, b = tmp_path / "a", tmp_path / "b"
     code_a, text_a = run_deploy(procs, *args, "--out", str(a))
+    monkeypatch.setenv("FMS_PREFORK", "0")
     code_b, text_b = run_deploy(procs, *args, "--out", str(b))
     assert code_a == code_b and code_a in (0, 3, 4), text_a + text_b
     assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
