@@ -9,4 +9,8 @@ if __name__ == "__main__":
 
     if sys.argv[1:2] == ["run"] and prefork.enabled():
         prefork.fork_here()  # before any Zenoh session: the run's children are forks of this process
-    sys.exit(main(sys.argv[1:]))
+    try:
+        code = main(sys.argv[1:])
+    finally:
+        prefork.close_all()  # when this command ends, no process of it is left
+    sys.exit(code)

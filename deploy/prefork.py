@@ -41,6 +41,7 @@ from pathlib import Path
 # standalone process imports only once it needs it (the fuzzy planner; networkx for routes)
 PRELOAD = ("world_sim.main", "robot_agent.main", "workcell_server.main", "robot_agent.fuzzy_planner", "networkx")
 RUN_PRELOAD = ("deploy.cli", *PRELOAD)  # what ``python -m deploy run`` imports (a sweep forks its runs)
+PRELOAD_ENV = "FMS_PREFORK_PRELOAD"  # what a spawned server imports (not inherited by its children)
 PR_SET_PDEATHSIG = 1
 START_TIMEOUT_S = 60.0  # [s] for the server's imports and one fork
 
@@ -106,9 +107,11 @@ class Server:
         # pydantic otherwise scans every installed distribution for plugins when the first model is
         # built, which the server does while importing (a value the user set is kept)
         env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
-        code = f"from deploy.prefork import serve; serve({list(preload)!r})"
-        popen = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                 env=env, preexec_fn=die_with_parent)
+        # the modules are named in the environment, not on the command line: pkill -f robot_agent
+        # must not find the server
+        env[PRELOAD_ENV] = ",".join(preload)
+        popen = subprocess.Popen([sys.executable, "-c", "from deploy.prefork import serve; serve()"],
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, preexec_fn=die_with_parent)
         return cls(popen.pid, popen.stdin, popen.stdout, popen)
 
     @classmethod
@@ -209,6 +212,15 @@ def server(preload: tuple[str, ...] = PRELOAD) -> Server:
         return s
 
 
+def close_all() -> None:
+    """End this process's fork servers and reap them (their children, if any is left, get SIGTERM)."""
+    with _servers_lock:
+        servers = list(_servers.values())
+        _servers.clear()
+    for s in servers:
+        s.close()
+
+
 def fork_here() -> None:
     """Import :data:`PRELOAD` and make a fork of this process its fork server for every preload
     (everything it has imported is imported there too). Only before this process opens a Zenoh session."""
@@ -220,11 +232,13 @@ def fork_here() -> None:
 # --- the server process -----------------------------------------------------------------------------
 
 
-def serve(preload: list[str]) -> None:
-    """The spawned server's main: import ``preload``, then fork one child per request line on stdin
-    until stdin closes; each reply and exit notice is a JSON line on stdout."""
+def serve() -> None:
+    """The spawned server's main: import the modules named in ``$FMS_PREFORK_PRELOAD``, then fork
+    one child per request line on stdin until stdin closes; each reply and exit notice is a JSON
+    line on stdout."""
     die_with_parent()
-    _set_title(f"fork server of pid {os.getppid()}, {', '.join(preload) or 'nothing'} imported")
+    _set_title(f"fork server of pid {os.getppid()}")
+    preload = [m for m in os.environ.pop(PRELOAD_ENV, "").split(",") if m]
     _import(preload)
     _serve(sys.stdin.fileno(), sys.stdout.fileno())
 
