@@ -31,6 +31,7 @@ def _flood(hub, targets: list[str], sent: dict[str, int]) -> None:
         sent[key] = sent.get(key, 0) + 1
 
 
+@pytest.mark.serial  # no tick or command late: nothing else may run beside it
 @pytest.mark.timeout(120)
 def test_a_flood_of_1000_bad_messages_per_second_makes_no_tick_late(procs, hub, tmp_path) -> None:
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
