@@ -13,7 +13,7 @@ server, so each child opens its own runtime after the fork.
 The server reports each child's pid and, when it reaps it, its exit code (negative: killed by that
 signal, as ``subprocess`` says it); :class:`ForkedChild` gives the harness the ``Popen`` methods it
 uses. Every child dies with the server (``PR_SET_PDEATHSIG``) and the server with its client (its
-request pipe closes, and ``PR_SET_PDEATHSIG`` again), so nothing outlives the harness.
+request pipe closes when the client ends, however it ends), so nothing outlives the harness.
 
 ``FMS_PREFORK=0`` in the environment (or a platform without ``fork``) makes the harness start each
 child with ``subprocess`` instead; the benchmarks use it to measure both side by side.
@@ -110,8 +110,10 @@ class Server:
         # the modules are named in the environment, not on the command line: pkill -f robot_agent
         # must not find the server
         env[PRELOAD_ENV] = ",".join(preload)
+        # no PR_SET_PDEATHSIG here: it would end the server with the thread that started it; the
+        # server ends when its request pipe closes, which it does when this process ends in any way
         popen = subprocess.Popen([sys.executable, "-c", "from deploy.prefork import serve; serve()"],
-                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, preexec_fn=die_with_parent)
+                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
         return cls(popen.pid, popen.stdin, popen.stdout, popen)
 
     @classmethod
@@ -125,7 +127,6 @@ class Server:
             try:
                 os.close(req_w)
                 os.close(rep_r)
-                die_with_parent()
                 _set_title(f"fork server of pid {os.getppid()}")
                 _serve(req_r, rep_w)
             finally:
@@ -212,6 +213,19 @@ def server(preload: tuple[str, ...] = PRELOAD) -> Server:
         return s
 
 
+def start(module: str, argv: list[str], log_path: Path, env: dict[str, str],
+          preload: tuple[str, ...] = PRELOAD) -> subprocess.Popen | ForkedChild:
+    """``python -m module *argv``, stdout and stderr into ``log_path`` (truncated), in a session of
+    its own and dying with this process: forked from this process's fork server for ``preload``
+    when :func:`enabled`, else a new interpreter."""
+    with open(log_path, "wb") as log_file:
+        if enabled():
+            return server(preload).start(module, argv, log_path, env, os.getcwd())
+        return subprocess.Popen([sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
+                                stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                                preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
+
+
 def close_all() -> None:
     """End this process's fork servers and reap them (their children, if any is left, get SIGTERM)."""
     with _servers_lock:
@@ -236,7 +250,6 @@ def serve() -> None:
     """The spawned server's main: import the modules named in ``$FMS_PREFORK_PRELOAD``, then fork
     one child per request line on stdin until stdin closes; each reply and exit notice is a JSON
     line on stdout."""
-    die_with_parent()
     _set_title(f"fork server of pid {os.getppid()}")
     preload = [m for m in os.environ.pop(PRELOAD_ENV, "").split(",") if m]
     _import(preload)

@@ -11,13 +11,11 @@ import contextlib
 import os
 import signal
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from deploy import prefork
-from deploy.prefork import die_with_parent
 
 TERM_GRACE_S = 5.0  # [s] from SIGTERM to SIGKILL
 
@@ -60,17 +58,7 @@ class ProcessGroup:
         # pydantic otherwise scans every installed distribution for plugins at the first model: a
         # tenth of a child's start-up here, and no child uses one (a value the user set is kept)
         env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
-        with open(log_path, "wb") as log_file:
-            if prefork.enabled():  # forked from a pre-imported interpreter (deploy.prefork)
-                proc: subprocess.Popen | prefork.ForkedChild = prefork.server().start(
-                    module, argv, log_path, env, os.getcwd())
-            else:
-                proc = subprocess.Popen(
-                    [sys.executable, "-m", module, *argv], stdin=subprocess.DEVNULL, stdout=log_file,
-                    stderr=subprocess.STDOUT, env=env, start_new_session=True,
-                    preexec_fn=die_with_parent if sys.platform.startswith("linux") else None,
-                )
-        child = Child(name, proc, log_path)
+        child = Child(name, prefork.start(module, argv, log_path, env), log_path)
         self.children.append(child)
         return child
 

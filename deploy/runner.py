@@ -12,13 +12,11 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import threading
 from pathlib import Path
 
 from deploy import prefork
 from deploy.jobs import Job
-from deploy.prefork import die_with_parent
 from deploy.summary import RunSummary
 
 RUN_TIMEOUT_BASE_S = 60.0  # [s] wall allowance of one run on top of ...
@@ -80,26 +78,19 @@ class JobRunner:
     def _run_process(self, job: Job, out: Path) -> tuple[int | None, str | None]:
         """Start ``deploy run`` for ``job`` and wait; (exit code, why it was ended or None)."""
         timeout = RUN_TIMEOUT_BASE_S + RUN_TIMEOUT_PER_SIM_S * job.duration_s
-        argv = job.argv(out, self.record, self.maps)
-        with open(out / "deploy.log", "wb") as log_file:
-            if prefork.enabled():  # forked from an interpreter that has imported deploy.cli
-                p: subprocess.Popen | prefork.ForkedChild = prefork.server(prefork.RUN_PRELOAD).start(
-                    "deploy", argv[3:], out / "deploy.log", dict(os.environ), os.getcwd())
-            else:
-                p = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT,
-                                     start_new_session=True,
-                                     preexec_fn=die_with_parent if sys.platform.startswith("linux") else None)
+        _python, _m, module, *args = job.argv(out, self.record, self.maps)  # python -m deploy run ...
+        p = prefork.start(module, args, out / "deploy.log", dict(os.environ), prefork.RUN_PRELOAD)
+        with self._lock:
+            self._running[p.pid] = p
+        try:
+            p.wait(timeout=timeout)
+            why = None
+        except subprocess.TimeoutExpired:
+            why = f"run exceeded {timeout:.0f} s wall time"
+            _terminate(p)
+        finally:
             with self._lock:
-                self._running[p.pid] = p
-            try:
-                p.wait(timeout=timeout)
-                why = None
-            except subprocess.TimeoutExpired:
-                why = f"run exceeded {timeout:.0f} s wall time"
-                _terminate(p)
-            finally:
-                with self._lock:
-                    self._running.pop(p.pid, None)
+                self._running.pop(p.pid, None)
         return p.returncode, why
 
 

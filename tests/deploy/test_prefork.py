@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -99,3 +100,16 @@ def test_a_relative_log_path_is_relative_to_the_childs_cwd(server, tmp_path):
     child = server.start("probe_mod", ["code", "0"], Path("rel.log"), dict(os.environ), str(tmp_path))
     assert child.wait(timeout=30.0) == 0
     assert "atexit ran" in (tmp_path / "rel.log").read_text()
+
+
+def test_a_server_outlives_the_thread_that_started_it(tmp_path):
+    """A sweep starts its server from a worker thread; the server serves the whole process."""
+    got: list[prefork.Server] = []
+    t = threading.Thread(target=lambda: got.append(prefork.Server.spawn(preload=())))
+    t.start()
+    t.join()
+    try:
+        child, log = _start(got[0], tmp_path, "code", "0")
+        assert child.wait(timeout=30.0) == 0
+    finally:
+        got[0].close()
