@@ -15,7 +15,10 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from deploy import prefork
 from deploy.harness import hub_config, open_hub
+
+OUTPUT_POLL_S = 0.01  # [s] between looks at a forked child's log for more output
 
 
 def children_of(pid: int) -> list[int]:
@@ -78,16 +81,84 @@ def hub() -> Iterator[Hub]:
         session.close()
 
 
+class _Output:
+    """The text a forked child writes to its log, read as a pipe would be: lines as they come, and
+    the end once the child has exited and everything is read."""
+
+    def __init__(self, path: Path, child: prefork.ForkedChild) -> None:
+        self._file = open(path, encoding="utf-8", errors="replace")  # noqa: SIM115 - closed at the end
+        self._child = child
+        self._partial = ""
+
+    def __iter__(self) -> _Output:
+        return self
+
+    def __next__(self) -> str:
+        while True:
+            exited = self._child.poll() is not None  # before the read: nothing written is missed
+            self._partial += self._file.readline()
+            if self._partial.endswith("\n") or (exited and self._partial):
+                line, self._partial = self._partial, ""
+                return line
+            if exited:
+                self._file.close()
+                raise StopIteration
+            time.sleep(OUTPUT_POLL_S)
+
+    def read(self) -> str:
+        return "".join(self)
+
+
+class ForkedProc:
+    """A test's child forked from the fork server (``deploy.prefork``): the ``Popen`` surface the
+    tests use, with ``stdout`` as text."""
+
+    def __init__(self, child: prefork.ForkedChild, log: Path) -> None:
+        self._child, self.pid = child, child.pid
+        self.stdout = _Output(log, child)
+
+    @property
+    def returncode(self) -> int | None:
+        return self._child.returncode
+
+    def poll(self) -> int | None:
+        return self._child.poll()
+
+    def wait(self, timeout: float | None = None) -> int:
+        return self._child.wait(timeout)
+
+    def communicate(self, timeout: float | None = None) -> tuple[str, None]:
+        self._child.wait(timeout)
+        return self.stdout.read(), None
+
+    def send_signal(self, sig: int) -> None:
+        self._child.send_signal(sig)
+
+    def kill(self) -> None:
+        self._child.kill()
+
+
 class Procs:
-    """Child processes started by a test; all are killed at teardown, pass or fail."""
+    """Child processes started by a test; all are killed at teardown, pass or fail.
 
-    def __init__(self) -> None:
-        self.procs: list[subprocess.Popen] = []
+    ``start("-m", module, ...)`` forks the child from the test session's fork server (the system's
+    modules imported once, as the harness does); ``fork=False`` starts an interpreter, as a user
+    typing the command would.
+    """
 
-    def start(self, *argv: str, **kw) -> subprocess.Popen:
+    def __init__(self, log_dir: Path) -> None:
+        self.procs: list[subprocess.Popen | ForkedProc] = []
+        self.log_dir = log_dir
+
+    def start(self, *argv: str, fork: bool = True, **kw) -> subprocess.Popen | ForkedProc:
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        p = subprocess.Popen([sys.executable, *argv], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                             stdin=subprocess.DEVNULL, env=env, text=True, **kw)
+        if fork and argv[0] == "-m" and not kw and prefork.enabled():
+            log = self.log_dir / f"proc-{len(self.procs)}.log"
+            p: subprocess.Popen | ForkedProc = ForkedProc(
+                prefork.start(argv[1], list(argv[2:]), log, env, prefork.RUN_PRELOAD), log)
+        else:
+            p = subprocess.Popen([sys.executable, *argv], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                 stdin=subprocess.DEVNULL, env=env, text=True, **kw)
         self.procs.append(p)
         return p
 
@@ -102,8 +173,8 @@ class Procs:
 
 
 @pytest.fixture
-def procs() -> Iterator[Procs]:
-    p = Procs()
+def procs(tmp_path_factory) -> Iterator[Procs]:
+    p = Procs(tmp_path_factory.mktemp("procs"))
     try:
         yield p
     finally:
@@ -125,4 +196,4 @@ def wait_for(q: queue.SimpleQueue, predicate, timeout: float = 20.0):
             return item
 
 
-__all__ = ["Hub", "Procs", "children_of", "hub_config", "pid_alive", "wait_for"]
+__all__ = ["ForkedProc", "Hub", "Procs", "children_of", "hub_config", "pid_alive", "wait_for"]

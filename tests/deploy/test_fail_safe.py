@@ -173,7 +173,8 @@ def test_a_restarted_workcell_rejoins_and_advises_within_a_second_of_being_up(pr
     p["workcell"].wait(timeout=10)
     wait_for(alive, lambda item: not item[1], timeout=10)  # the world sees it go too
     done = hub.queue(keys.sim_key("cell1", "tick_done"))
-    if mode == "lockstep":
+    if mode == "lockstep":  # the robot on its own for some ticks (the world waited for the workcell until it went)
+        wait_for(ticks, lambda item: decode(item[1]).tick >= KILL_TICK + 10, timeout=30)
         p["world"].send_signal(signal.SIGSTOP)
     procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", hub.endpoint, "--mode", mode,
                 "--out", str(tmp_path / "again"))

@@ -18,13 +18,16 @@ pytestmark = pytest.mark.timeout(90)
 
 
 def test_three_terminals_by_hand(procs, tmp_path) -> None:
+    """As a user would type them: each an interpreter of its own (fork=False)."""
     ep = f"tcp/127.0.0.1:{free_port()}"
-    world = procs.start("-m", "world_sim", "table1", "--listen", ep, "--out", str(tmp_path))
+    world = procs.start("-m", "world_sim", "table1", "--listen", ep, "--out", str(tmp_path), fork=False)
     for line in world.stdout:  # the router is listening once it says it is waiting
         if "waiting for" in line:
             break
-    agent = procs.start("-m", "robot_agent", "table1", "--planner", "direct", "--connect", ep, "--out", str(tmp_path))
-    cell = procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", ep, "--out", str(tmp_path))
+    agent = procs.start("-m", "robot_agent", "table1", "--planner", "direct", "--connect", ep, "--out", str(tmp_path),
+                        fork=False)
+    cell = procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", ep, "--out", str(tmp_path),
+                       fork=False)
     world.communicate(timeout=60)
     assert world.returncode == 0  # table1 reached with the workcell's help
     for p in (agent, cell):  # both end by themselves on the final tick
