@@ -76,7 +76,8 @@ class ForkedChild:
     def send_signal(self, sig: int) -> None:
         with self._server.changed:  # not once it is reaped: its pid may be another process's by now
             if self.returncode is None:
-                os.kill(self.pid, sig)
+                with contextlib.suppress(ProcessLookupError):  # it ended; its exit notice is on its way
+                    os.kill(self.pid, sig)
 
     def terminate(self) -> None:
         self.send_signal(signal.SIGTERM)
