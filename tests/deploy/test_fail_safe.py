@@ -176,8 +176,8 @@ def test_a_restarted_workcell_rejoins_and_advises_within_a_second_of_being_up(pr
     if mode == "lockstep":  # the robot on its own for some ticks (the world waited for the workcell until it went)
         wait_for(ticks, lambda item: decode(item[1]).tick >= KILL_TICK + 10, timeout=30)
         p["world"].send_signal(signal.SIGSTOP)
-    procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", hub.endpoint, "--mode", mode,
-                "--out", str(tmp_path / "again"))
+    second = procs.start("-m", "workcell_server", "--cell-file", "table1", "--connect", hub.endpoint, "--mode", mode,
+                         "--out", str(tmp_path / "again"))
     wait_for(alive, lambda item: item[1], timeout=60)
     if mode == "lockstep":
         p["world"].send_signal(signal.SIGCONT)
@@ -189,5 +189,7 @@ def test_a_restarted_workcell_rejoins_and_advises_within_a_second_of_being_up(pr
     stats = json.loads((tmp_path / "world.json").read_text())
     (gap,) = stats["workcell_degraded"]
     assert gap["why"] == "went away" and gap["t_end_s"] is not None and gap["t_end_s"] > gap["t_start_s"]
+    second.communicate(timeout=20)  # it follows the world out, and writes its report as it goes
+    assert second.returncode == 0
     again = json.loads((tmp_path / "again" / "workcell.json").read_text())
     assert again["ticks"] > 10
