@@ -52,7 +52,9 @@ def test_a_frozen_workcell_is_left_out_and_rejoins(procs, hub, tmp_path) -> None
     codes, stats, traj = _run(procs, hub, tmp_path / "frozen", "workcell")
     assert codes["world"] in (0, 3, 4) and stats["failure"] is None
     (interval,) = stats["workcell_degraded"]  # (the run ends before it wakes; rejoining: test_fail_safe)
-    assert interval["why"].startswith("silent for") and interval["t_start_s"] == pytest.approx(3.0, abs=0.2)
+    # stopped once tick 30 (t = 3.0 s) is seen: a lockstep tick takes a few ms, so under load the
+    # world may be a few ticks further when the stop lands
+    assert interval["why"].startswith("silent for") and 2.9 <= interval["t_start_s"] <= 3.5, interval
     assert traj.count(b"\n") > 200  # the whole run is there
 
 
