@@ -47,8 +47,9 @@ MODES = {"forked (deploy.prefork)": "1", "an interpreter each (FMS_PREFORK=0)": 
 
 def timed(argv: list[str], prefork: str = "1") -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, *argv], cwd=ROOT, check=True, timeout=TIMEOUT_S, env=dict(os.environ, FMS_PREFORK=prefork),
-                   stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run([sys.executable, *argv], cwd=ROOT, check=True, timeout=TIMEOUT_S,
+                   env=dict(os.environ, FMS_PREFORK=prefork), stdin=subprocess.DEVNULL,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 

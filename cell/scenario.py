@@ -54,6 +54,7 @@ def safe_yaml(text: str) -> Any:
     """``yaml.safe_load`` with libyaml's safe loader where PyYAML has it (the same data, ~5x faster)."""
     return yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader
 
+
 Repeat = Literal["once", "loop", "patrol"]
 StationKind = Literal["setup", "machine", "depot", "charger"]
 VehicleKind = Literal["agv", "forklift", "cart", "person", "other"]

@@ -51,6 +51,15 @@ def enabled() -> bool:
     return sys.platform.startswith("linux") and os.environ.get("FMS_PREFORK", "1") != "0"
 
 
+def child_env() -> dict[str, str]:
+    """This process's environment for a child: unbuffered output, and pydantic's plugin scan off
+    (it scans every installed distribution when the first model is built: a tenth of a child's
+    start-up, and no child uses a plugin; a value the user set is kept)."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
+    return env
+
+
 def die_with_parent() -> None:
     """SIGTERM this process when its parent exits (Linux; a no-op elsewhere)."""
     with contextlib.suppress(OSError, AttributeError):
@@ -104,10 +113,7 @@ class Server:
 
     @classmethod
     def spawn(cls, preload: tuple[str, ...] = PRELOAD) -> Server:
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        # pydantic otherwise scans every installed distribution for plugins when the first model is
-        # built, which the server does while importing (a value the user set is kept)
-        env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
+        env = child_env()  # pydantic's plugin scan off: the server builds the models as it imports
         # the modules are named in the environment, not on the command line: pkill -f robot_agent
         # must not find the server
         env[PRELOAD_ENV] = ",".join(preload)

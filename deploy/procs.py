@@ -8,7 +8,6 @@ make sure every one of them is gone at the end, whatever happened.
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import subprocess
 import time
@@ -54,11 +53,7 @@ class ProcessGroup:
     def start(self, name: str, module: str, argv: list[str]) -> Child:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{name}.log"
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
-        # pydantic otherwise scans every installed distribution for plugins at the first model: a
-        # tenth of a child's start-up here, and no child uses one (a value the user set is kept)
-        env.setdefault("PYDANTIC_DISABLE_PLUGINS", "1")
-        child = Child(name, prefork.start(module, argv, log_path, env), log_path)
+        child = Child(name, prefork.start(module, argv, log_path, prefork.child_env()), log_path)
         self.children.append(child)
         return child
 
