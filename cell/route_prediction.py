@@ -1,4 +1,4 @@
-"""Where a vehicle on a known waypoint route will be: localize an observed track, follow the route.
+"""Where a vehicle on a known route will be: localize an observed track, follow the route.
 
 The route is the obstacle's traversal polyline (:func:`cell.motion.traversal`): ``loop`` closes
 back to the first waypoint, ``patrol`` goes to the last waypoint and back, ``once`` stops at the
@@ -18,6 +18,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -101,22 +102,27 @@ def predict(spec: ObstacleSpec, track_xy: Sequence[float], track_v: Sequence[flo
 
     The vehicle is localized (:func:`localize`) and moved on along the traversal at
     ``spec.speed_mps``: it turns at corners, reverses at a patrol's ends, wraps round a loop and
-    stops (velocity 0) at the end of a ``once`` route.
+    stops (velocity 0) at the end of a ``once`` route. A constant-velocity obstacle (no
+    waypoints) moves on from the track along its known heading at its known speed.
 
     Args:
-        spec: Obstacle with ``waypoints``.
+        spec: Obstacle with ``waypoints``, or start + heading (a straight path).
         track_xy: Observed position ``(x, y)`` [m].
         track_v: Observed velocity ``(vx, vy)`` [m/s].
         dt_s: Look-ahead [s] >= 0, a scalar or an array (any shape).
 
     Returns:
         ``(x, y, vx, vy)`` [m, m, m/s, m/s]: floats for a scalar ``dt_s``, else arrays of its shape.
-
-    Raises:
-        ValueError: ``spec`` has no waypoints.
     """
-    s0_m = localize(spec, track_xy, track_v)
     dt = np.asarray(dt_s, dtype=np.float64)
+    if spec.waypoints is None:  # a known straight path: on from the track along the heading
+        assert spec.heading_rad is not None
+        ahead = spec.speed_mps * np.maximum(dt, 0.0)
+        c, s = math.cos(spec.heading_rad), math.sin(spec.heading_rad)
+        out = (track_xy[0] + c * ahead, track_xy[1] + s * ahead, np.full(dt.shape, spec.speed_mps * c),
+               np.full(dt.shape, spec.speed_mps * s))
+        return tuple(float(v) for v in out) if dt.ndim == 0 else out
+    s0_m = localize(spec, track_xy, track_v)
     s_m = s0_m + spec.speed_mps * np.maximum(dt.ravel(), 0.0)
     out = tuple(c.reshape(dt.shape) for c in _state_at(spec, s_m))
     return tuple(float(c) for c in out) if dt.ndim == 0 else out

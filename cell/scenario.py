@@ -108,7 +108,7 @@ class ObstacleSpec:
     waypoints: tuple[Point, ...] | None = None  # [m]
     repeat: Repeat = "once"
     kind: VehicleKind = "other"
-    route_known: bool = False  # the workcell knows its route (waypoints, repeat, speed)
+    route_known: bool = False  # the workcell knows its route (waypoints, repeat, speed; or heading, speed)
 
 
 @dataclass(frozen=True)
@@ -443,8 +443,6 @@ def _check_obstacle(o: _ObstacleFile, here: str, source: str) -> None:
             raise _fail(source, f"{here}.heading", "required with start")
         if o.repeat is not None:
             raise _fail(source, f"{here}.repeat", "only allowed with waypoints")
-        if o.route_known:
-            raise _fail(source, f"{here}.route_known", "only a waypoint route can be known")
 
 
 def _robot_si(r: _RobotFile, stations: dict[str, StationSpec]) -> RobotSpec:

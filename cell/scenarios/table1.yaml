@@ -1,5 +1,5 @@
 # The paper's Table I experiment (Kim & Lee), converted from mm to m.
-version: 1
+version: 2
 name: table1
 description: >-
   The paper's Table I: one AMR driving 6.9 m north past four moving obstacles in open space.
@@ -28,25 +28,31 @@ robots:
 # its path, matching "four objects were detected moving toward the robot". Stored here as
 # standard headings CCW from +x = direc + 90 deg. obs1 then meets the robot head-on near
 # y = 3.0 m at t = 9.8 s (centres), first contact at t = 8.8 s.
+# The paper's workcell knows the moving obstacles' paths: each moves straight on at its speed
+# (route_known; with --workcell-knows tracks the workcell has their tracks only).
 obstacles:
   - id: obs1
     start: [3.0, 5.0]    # [m]
     heading: 270         # [deg] direc 180 + 90: straight down the robot's path
     speed: 0.2           # [m/s]
     radius: 0.25         # [m]
+    route_known: true    # its straight path
   - id: obs2
     start: [7.0, 6.0]
     heading: 220         # direc 130 + 90
     speed: 0.31
     radius: 0.25
+    route_known: true
   - id: obs3
     start: [-2.0, 5.5]
     heading: 340         # direc 250 + 90
     speed: 0.15
     radius: 0.25
+    route_known: true
   - id: obs4
     start: [8.0, 5.0]
     heading: 200         # direc 110 + 90
     speed: 0.15
     radius: 0.25
+    route_known: true
 walls: []            # open floor

@@ -93,7 +93,12 @@ def test_swerved_track_localizes_to_the_nearest_point_with_its_direction() -> No
     assert localize(spec, (3.6, 0.6), (0.5, 0.0)) == pytest.approx(3.6)
 
 
-def test_no_waypoints_is_an_error() -> None:
-    spec = ObstacleSpec("cv", 0.3, 1.0, start=(0.0, 0.0), heading_rad=0.0)
-    with pytest.raises(ValueError, match="cv"):
-        predict(spec, (0.0, 0.0), (1.0, 0.0), 1.0)
+def test_a_known_straight_path_goes_on_along_its_heading() -> None:
+    spec = ObstacleSpec("cv", 0.3, 0.5, start=(0.0, 0.0), heading_rad=np.pi / 2, route_known=True)
+    # from the track (not the start), at the spec's speed and heading, whatever the track's velocity
+    x, y, vx, vy = predict(spec, (1.0, 2.0), (0.1, 0.3), np.array([0.0, 2.0]))
+    assert x == pytest.approx([1.0, 1.0]) and y == pytest.approx([2.0, 3.0])
+    assert vx == pytest.approx([0.0, 0.0], abs=1e-12) and vy == pytest.approx([0.5, 0.5])
+    assert predict(spec, obstacle_state(spec, 4.0)[:2], (0.0, 0.5), 4.0) == pytest.approx(obstacle_state(spec, 8.0))
+    with pytest.raises(ValueError, match="cv"):  # no route to localize on
+        localize(spec, (0.0, 0.0), (1.0, 0.0))

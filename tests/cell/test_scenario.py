@@ -165,11 +165,16 @@ def test_vehicle_kind_and_route_known_defaults() -> None:
         {"id": "p", "waypoints": [[0, 1], [5, 1]], "speed": 0.8, "radius": 0.3, "kind": "person"},
         {"id": "cv", "start": [0, 2], "heading": 0, "speed": 0.5, "radius": 0.3},
         {"id": "told", "waypoints": [[0, 3], [5, 3]], "speed": 0.5, "radius": 0.3, "route_known": False},
+        {"id": "straight", "start": [0, 4], "heading": 0, "speed": 0.5, "radius": 0.3, "route_known": True},
     ]
     s = scenario_from_dict(d)
     assert [(o.kind, o.route_known) for o in s.obstacles] == [
-        ("agv", True), ("person", False), ("other", False), ("other", False)]
-    v1 = scenario_from_dict(_base())  # version 1: waypoint vehicles known, constant velocity not
+        ("agv", True), ("person", False), ("other", False), ("other", False), ("other", True)]
+    d1 = {k: v for k, v in _base().items() if k not in ("stations", "machines", "jobs", "schedule")}
+    d1["version"] = 1  # version 1: waypoint vehicles known, constant velocity not
+    for o in d1["obstacles"]:
+        o.pop("route_known", None), o.pop("kind", None)
+    v1 = scenario_from_dict(d1)
     assert all(o.route_known == (o.waypoints is not None) for o in v1.obstacles)
 
 
@@ -179,7 +184,6 @@ def test_vehicle_kind_and_route_known_defaults() -> None:
     (lambda d: d["stations"].append({"id": "S0", "kind": "depot", "pose": [0, 0, 0]}), "stations[2].id: duplicate id 'S0'"),
     (lambda d: d["stations"][0].update(kind="warehouse"), "stations[0].kind:"),
     (lambda d: d["obstacles"][0].update(kind="robot"), "obstacles[0].kind:"),
-    (lambda d: d["obstacles"][1].update(route_known=True, waypoints=None), "route_known: only a waypoint route"),
     (lambda d: d["machines"].append({"id": "M2", "polygon": [[1.0, -2.0], [5.0, -2.0], [5.0, 2.0], [1.0, 2.0]]}),
      "robots[0].start: robot amr1 starts inside machine M2"),
 ])
