@@ -173,7 +173,8 @@ def test_vehicle_kind_and_route_known_defaults() -> None:
     d1 = {k: v for k, v in _base().items() if k not in ("stations", "machines", "jobs", "schedule")}
     d1["version"] = 1  # version 1: waypoint vehicles known, constant velocity not
     for o in d1["obstacles"]:
-        o.pop("route_known", None), o.pop("kind", None)
+        for name in ("route_known", "kind"):
+            o.pop(name, None)
     v1 = scenario_from_dict(d1)
     assert all(o.route_known == (o.waypoints is not None) for o in v1.obstacles)
 
