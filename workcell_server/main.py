@@ -32,7 +32,7 @@ from protocol.session import (
 from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
-from workcell_server.routes import RouteManager, check_routes, parking_layout
+from workcell_server.routes import RouteManager, check_routes, parking_layout, patrol_layout
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
 from workcell_server.vo import VOConfig
 
@@ -77,7 +77,8 @@ def build_routes(args: argparse.Namespace, cell: Scenario | None, known: dict | 
     if args.workcell_knows == "tracks" or cell is None:
         return None
     layout = Layout.from_scenario(cell)
-    routes = RouteManager(layout, parked=parking_layout(layout, list((known or {}).values())))
+    vehicles = list((known or {}).values())
+    routes = RouteManager(layout, parked=parking_layout(layout, vehicles), patrols=patrol_layout(layout, vehicles))
     check_routes(cell, routes.layout, routes.config.margin_m)  # a goal nobody can reach: an error now
     return routes
 

@@ -6,7 +6,10 @@ the layout (``cell.routing``), sends it until the robot's report says it holds t
 watches the robot's progress along it: a robot that gains less than ``min_progress_m`` in
 ``window_s`` (a dither at a corner, a circle, a stop) while no avoidance advice is steering it is
 stalled; the workcell re-plans from where the robot is and sends a detour subgoal on the new
-route. Pure logic, no bus: the node turns the returned records into messages.
+route. One that gains less than that in ``traffic_s``, advised or not (held by the avoidance
+behind a vehicle that patrols its aisle), is re-planned clear of the corridors of the known
+patrols and loops where there is such a route. Pure logic, no bus: the node turns the returned
+records into messages.
 
     routes = RouteManager(layout, RouteConfig())
     plans, detours = routes.update(t_s, robot_views)
@@ -23,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from shapely.geometry import LineString, Polygon
 
+from cell.motion import traversal
 from cell.polyline import cumulative_length, point_at, project
 from cell.routing import Layout, NoRouteError, PlannedRoute, plan_route
 from cell.scenario import ObstacleSpec, Scenario
@@ -69,6 +73,9 @@ class RouteConfig:
     detour_valid_s: float = 3.0  # [s] validity of a detour subgoal
     detour_speed_frac: float = 0.6  # advised speed of a detour, fraction of top speed
     goal_slack_m: float = 0.5  # [m] no stall guard this close to the goal
+    # a robot that has gained less than min_progress_m for this long, advised or not, gets a route
+    # clear of where known vehicles patrol, where there is one (it may be waiting for one in its aisle)
+    traffic_s: float = 15.0
 
 
 @dataclass(frozen=True)
@@ -130,13 +137,17 @@ class _Track:
     history: deque = field(default_factory=deque)  # (t, s) within the window
     quiet_until_s: float = -math.inf
     stale: bool = False  # something stopped on it: plan it again
+    best_s: float = -math.inf  # [m] the farthest along the route it has been ...
+    best_t: float = -math.inf  # [s] ... since this time, less min_progress_m
 
 
 class RouteManager:
     """Plans, re-plans and watches the route of every robot (see the module docstring)."""
 
-    def __init__(self, layout: Layout, config: RouteConfig | None = None, parked: Layout | None = None) -> None:
+    def __init__(self, layout: Layout, config: RouteConfig | None = None, parked: Layout | None = None,
+                 patrols: Layout | None = None) -> None:
         self.layout = layout
+        self.patrols = patrols  # the layout with the corridors where known vehicles patrol or loop
         self.config = config or RouteConfig()
         # the layout with the places where vehicles on known one-way routes end up parked: routes
         # keep clear of them where they can (a parked cart on a route corner blocks it for good)
@@ -146,10 +157,11 @@ class RouteManager:
         self.stalls: dict[str, int] = {}  # robot id -> stalls detected
 
     def plan(self, robot_id: str, start: tuple[float, float], goal: tuple[float, float], radius_m: float,
-             t_s: float, reason: str = "plan") -> RoutePlan:
-        """Plan (or re-plan) ``robot_id``'s route; raises NoRouteError naming the robot and goal."""
+             t_s: float, reason: str = "plan", route: PlannedRoute | None = None) -> RoutePlan:
+        """Plan (or re-plan) ``robot_id``'s route (or take ``route``, planned already); raises
+        NoRouteError naming the robot and goal."""
         try:
-            route = self.route_from(start, goal, radius_m)
+            route = route or self.route_from(start, goal, radius_m)
         except NoRouteError as exc:
             raise NoRouteError(f"robot {robot_id}: {exc}") from None
         old = self._tracks.get(robot_id)
@@ -177,6 +189,8 @@ class RouteManager:
         self.layout = Layout(self.layout.walls, (*self.layout.machines, spot))
         if self.parked is not None:
             self.parked = Layout(self.parked.walls, (*self.parked.machines, spot))
+        if self.patrols is not None:
+            self.patrols = Layout(self.patrols.walls, (*self.patrols.machines, spot))
         for track in self._tracks.values():
             if spot.distance(_segments(track.pts)) < radius_m + self.config.margin_m:
                 track.stale = True
@@ -202,6 +216,16 @@ class RouteManager:
                 track = self._tracks[r.id]
             elif track is None or track.plan.goal != tuple(r.goal):
                 track = self._tracks[r.id] = self._fresh(r, t_s)
+            if not r.done and self._in_traffic(track, r, t_s):
+                try:
+                    route = plan_route(self.patrols, (r.x, r.y), r.goal, r.radius_m, self.config.margin_m)
+                except NoRouteError:
+                    route = None
+                if route is not None:
+                    self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="replan", route=route)
+                    track = self._tracks[r.id]
+                    log.info("t=%.1f s: %s waits in traffic; routed clear of the patrols (version %d)",
+                             t_s, r.id, track.plan.version)
             if not r.done and self._stalled(track, r, t_s):
                 self.stalls[r.id] = self.stalls.get(r.id, 0) + 1
                 self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="stall")
@@ -212,6 +236,20 @@ class RouteManager:
             if not r.done and not track.plan.straight and r.route_version < track.plan.version:
                 send.append(track.plan)
         return send, detours
+
+    def _in_traffic(self, track: _Track, r: RobotSituation, t_s: float) -> bool:
+        """No progress along the route for ``traffic_s``, advised or not (and not near the goal);
+        the clock starts again after each such re-plan."""
+        if self.patrols is None or math.dist((r.x, r.y), r.goal) < self.config.goal_slack_m:
+            return False
+        s = project(track.pts, track.cum, (r.x, r.y))
+        if s > track.best_s + self.config.min_progress_m or track.best_t == -math.inf:
+            track.best_s, track.best_t = s, t_s
+            return False
+        if t_s - track.best_t < self.config.traffic_s:
+            return False
+        track.best_t = t_s
+        return True
 
     def _fresh(self, r: RobotSituation, t_s: float) -> _Track:
         self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s)
@@ -247,6 +285,20 @@ def _octagon(x: float, y: float, radius_m: float) -> tuple[tuple[float, float], 
 
 def _segments(pts: np.ndarray) -> LineString:
     return LineString(pts) if len(pts) >= 2 else LineString([pts[0], pts[0]])
+
+
+def patrol_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | None:
+    """``layout`` plus the corridor (the route grown by the vehicle's radius) of each vehicle on a
+    known patrol or loop; None if there is none."""
+    corridors = []
+    for o in known:
+        if o.waypoints is None or o.repeat == "once" or len(o.waypoints) < 2:
+            continue
+        pts, _, _ = traversal(o)  # a patrol's way back, a loop's closing leg
+        corridors.append(LineString(pts).buffer(o.radius_m, cap_style="flat"))
+    if not corridors:
+        return None
+    return Layout(layout.walls, (*layout.machines, *(c for c in corridors if isinstance(c, Polygon))))
 
 
 def parking_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | None:

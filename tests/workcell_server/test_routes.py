@@ -7,8 +7,14 @@ import math
 import pytest
 
 from cell.routing import Layout, NoRouteError
-from cell.scenario import load_scenario
-from workcell_server.routes import RobotSituation, RouteConfig, RouteManager, check_routes
+from cell.scenario import ObstacleSpec, load_scenario
+from workcell_server.routes import (
+    RobotSituation,
+    RouteConfig,
+    RouteManager,
+    check_routes,
+    patrol_layout,
+)
 
 WALL = Layout.from_geometry(walls=[[(2.0, -3.0), (2.0, 3.0)]])  # a wall across the straight line
 GOAL = (4.0, 0.0)
@@ -64,6 +70,29 @@ def test_no_stall_while_moving_or_while_avoidance_steers_it() -> None:
         d = 0.03 * (k - 60)
         rm.update(k * 0.1, [situation(k * 0.1, x0 + d * ux, y0 + d * uy, held=1)])
     assert rm.stalls == {}
+
+
+def test_a_robot_waiting_in_a_patrolled_aisle_is_routed_round_it() -> None:
+    # two aisles to the goal past a block; an AGV patrols the short one (y = 0)
+    block = Layout.from_geometry(machines=[[(1.0, 0.6), (3.0, 0.6), (3.0, 2.4), (1.0, 2.4)]],
+                                 walls=[[(-1.0, -0.6), (5.0, -0.6)], [(-1.0, 3.6), (5.0, 3.6)]])
+    agv = ObstacleSpec(id="agv", radius_m=0.3, speed_mps=0.3, waypoints=((0.5, 0.0), (3.5, 0.0)), repeat="patrol",
+                       route_known=True)
+    rm = RouteManager(block, RouteConfig(traffic_s=5.0), patrols=patrol_layout(block, [agv]))
+    rm.update(0.0, [situation(0.0, 0.0)])
+    assert rm.route_points("amr1")[:, 1].max() < 0.6  # the short way, along the patrol
+    plans = []
+    for k in range(1, 80):  # waiting where it is, advised by the avoidance, for 8 s
+        t = 0.1 * k
+        plans, _ = rm.update(t, [situation(t, 0.0, held=1, advised=True)])
+        if plans:
+            break
+    assert plans and plans[0].reason == "replan" and t == pytest.approx(5.0)
+    assert max(y for _, y in plans[0].waypoints) > 2.4  # round the block, clear of the patrol
+    # without patrols it waits on the short way (the stall guard does not act while advised)
+    quiet = RouteManager(block, RouteConfig(traffic_s=5.0))
+    quiet.update(0.0, [situation(0.0, 0.0)])
+    assert all(quiet.update(0.1 * k, [situation(0.1 * k, 0.0, held=1, advised=True)])[0] == [] for k in range(1, 80))
 
 
 def test_unreachable_goal_is_an_error_naming_robot_and_goal() -> None:
