@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from shapely.geometry import LineString, Polygon
 
-from cell.motion import traversal
 from cell.polyline import cumulative_length, point_at, project
 from cell.routing import Layout, NoRouteError, PlannedRoute, plan_route
 from cell.scenario import ObstacleSpec, Scenario
@@ -294,7 +293,7 @@ def patrol_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | Non
     for o in known:
         if o.waypoints is None or o.repeat == "once" or len(o.waypoints) < 2:
             continue
-        pts, _, _ = traversal(o)  # a patrol's way back, a loop's closing leg
+        pts = (*o.waypoints, o.waypoints[0]) if o.repeat == "loop" else o.waypoints  # a loop's closing leg
         corridors.append(LineString(pts).buffer(o.radius_m, cap_style="flat"))
     if not corridors:
         return None
