@@ -215,14 +215,17 @@ class RouteManager:
                 track = self._tracks[r.id]
             elif track is None or track.plan.goal != tuple(r.goal):
                 track = self._tracks[r.id] = self._fresh(r, t_s)
+            if not r.done:
+                self._locate(track, r)
             if not r.done and self._in_traffic(track, r, t_s):
                 try:
                     route = plan_route(self.patrols, (r.x, r.y), r.goal, r.radius_m, self.config.margin_m)
                 except NoRouteError:
-                    route = None
-                if route is not None:
+                    pass
+                else:
                     self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="replan", route=route)
                     track = self._tracks[r.id]
+                    self._locate(track, r)
                     log.info("t=%.1f s: %s waits in traffic; routed clear of the patrols (version %d)",
                              t_s, r.id, track.plan.version)
             if not r.done and self._stalled(track, r, t_s):
@@ -241,9 +244,8 @@ class RouteManager:
         the clock starts again after each such re-plan."""
         if self.patrols is None or math.dist((r.x, r.y), r.goal) < self.config.goal_slack_m:
             return False
-        s = project(track.pts, track.cum, (r.x, r.y))
-        if s > track.best_s + self.config.min_progress_m or track.best_t == -math.inf:
-            track.best_s, track.best_t = s, t_s
+        if track.s_m > track.best_s + self.config.min_progress_m or track.best_t == -math.inf:
+            track.best_s, track.best_t = track.s_m, t_s
             return False
         if t_s - track.best_t < self.config.traffic_s:
             return False
@@ -254,11 +256,15 @@ class RouteManager:
         self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s)
         return self._tracks[r.id]
 
+    @staticmethod
+    def _locate(track: _Track, r: RobotSituation) -> None:
+        """Where the robot is along its route (``track.s_m``), near where it was: both guards read it."""
+        track.s_m = project(track.pts, track.cum, (r.x, r.y), track.s_m - 1.0, track.s_m + 3.0)
+
     def _stalled(self, track: _Track, r: RobotSituation, t_s: float) -> bool:
         """Progress along the route over the window below the minimum (not near the goal, not
-        while avoidance advice steers it, not right after a detour)."""
+        while avoidance advice steers it, not right after a detour), from ``track.s_m``."""
         cfg = self.config
-        track.s_m = project(track.pts, track.cum, (r.x, r.y), track.s_m - 1.0, track.s_m + 3.0)
         track.history.append((t_s, track.s_m))
         while track.history and track.history[0][0] < t_s - cfg.window_s:
             track.history.popleft()
