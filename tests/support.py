@@ -196,4 +196,16 @@ def wait_for(q: queue.SimpleQueue, predicate, timeout: float = 20.0):
             return item
 
 
-__all__ = ["ForkedProc", "Hub", "Procs", "children_of", "hub_config", "pid_alive", "wait_for"]
+def first_difference(a: bytes, b: bytes) -> str | None:
+    """Where two outputs first differ, line by line, or None if they are the same bytes; for
+    ``assert first_difference(x, y) is None, ...`` (pytest's own diff of two trajectories takes
+    minutes)."""
+    if a == b:
+        return None
+    la, lb = a.splitlines(), b.splitlines()
+    i = next((i for i, (x, y) in enumerate(zip(la, lb, strict=False)) if x != y), min(len(la), len(lb)))
+    x, y = (lines[i].decode(errors="replace") if i < len(lines) else "(ended)" for lines in (la, lb))
+    return f"line {i + 1} of {len(la)} / {len(lb)}: {x!r} vs {y!r}"
+
+
+__all__ = ["ForkedProc", "Hub", "Procs", "children_of", "first_difference", "hub_config", "pid_alive", "wait_for"]

@@ -40,6 +40,10 @@ from world_sim.world import Command, World
 
 log = logging.getLogger(__name__)
 FRAME_RESEND_S = 1.0  # [s] lockstep: a frame no command came for this long is sent again
+# [s] lockstep: the host runs on_timer at least every IDLE_WAKEUP_S (0.1 s); a gap this long between
+# two runs means the world itself did not run (stopped, or starved of CPU), and that time is
+# nobody's silence: a workcell's TickDone waiting in the socket is read before it is judged
+OWN_STOP_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,8 @@ class WorldNode:
         self.t_wall_first_tick: float | None = None
         self._next_step_wall: float | None = None
         self._last_progress = 0.0  # [s] clock time of the last step (set by start)
+        self._last_timer = 0.0  # [s] clock time on_timer last ran (set by start)
+        self.stopped_s = 0.0  # [s] lockstep: time the world itself did not run (OWN_STOP_S)
 
     def patterns(self) -> list[str]:
         return [keys.robot_pattern(self.config.cell, "*", "cmd"), self._k_done]
@@ -109,7 +115,7 @@ class WorldNode:
     # -- node interface ---------------------------------------------------------------------
     def start(self, now: float) -> list[tuple[str, Message]]:
         self.t_wall_start = now
-        self._last_progress = now
+        self._last_progress = self._last_timer = now
         return self._maybe_begin(now)
 
     def on_alive(self, role: str, node_id: str, present: bool, now: float) -> list[tuple[str, Message]]:
@@ -159,7 +165,11 @@ class WorldNode:
         return []
 
     def on_timer(self, now: float) -> list[tuple[str, Message]]:
+        gap, self._last_timer = now - self._last_timer, now
         if not self.started or self.done:
+            return []
+        if self.config.mode == "lockstep" and gap > OWN_STOP_S:
+            self._did_not_run(gap)
             return []
         if self.config.mode == "realtime":
             if self._next_step_wall is not None and now >= self._next_step_wall:
@@ -179,6 +189,16 @@ class WorldNode:
                         ", ".join(self._missing_commands(self.world.tick)), self.world.tick, now - self._last_progress)
             return list(self._last_frame)
         return []
+
+    def _did_not_run(self, gap: float) -> None:
+        """Lockstep: the world itself was stopped for ``gap`` s; every wait it judges moves on by
+        as much, so a stop of the world alone changes nothing (the trajectory is the same)."""
+        log.warning("the world did not run for %.1f s: the others' silence is counted without it", gap)
+        self.stopped_s += gap
+        self._last_progress += gap
+        self._resent_at += gap
+        if self._waiting_since is not None:
+            self._waiting_since += gap
 
     def _frame_lost(self, now: float) -> bool:
         """Lockstep: only commands are missing, and none came for FRAME_RESEND_S since the frame
@@ -349,6 +369,7 @@ class WorldNode:
             "command_timeouts": self.command_timeouts,
             "refused": self.refused,
             "frames_resent": self.frames_resent,
+            "stopped_s": round(self.stopped_s, 3),
             "workcell_degraded": self.workcell_degraded,
             "wall_time_s": (now - start) if start is not None else 0.0,
             "failure": self.failure,

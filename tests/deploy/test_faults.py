@@ -12,7 +12,7 @@ import pytest
 
 from protocol import keys
 from protocol.codec import decode
-from tests.support import wait_for
+from tests.support import first_difference, wait_for
 
 FREEZE_S = 5.0  # [s] the fault: how long the process is stopped
 
@@ -45,7 +45,9 @@ def test_a_frozen_agent_or_world_changes_nothing_in_lockstep(procs, hub, tmp_pat
     codes, _, base = _run(procs, hub, tmp_path / "clean", None)
     codes_f, stats, traj = _run(procs, hub, tmp_path / "frozen", frozen)
     assert codes["world"] == codes_f["world"] == 0 and stats["failure"] is None
-    assert traj == base  # lockstep: the same trajectory, byte for byte, however long the pause
+    # lockstep: the same trajectory, byte for byte, however long the pause
+    diff = first_difference(traj, base)
+    assert diff is None, diff
 
 
 def test_a_frozen_workcell_is_left_out_and_rejoins(procs, hub, tmp_path) -> None:

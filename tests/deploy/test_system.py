@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support import children_of, pid_alive
+from tests.support import children_of, first_difference, pid_alive
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -58,7 +58,8 @@ def test_lockstep_is_deterministic_through_the_impaired_link(procs, tmp_path, mo
     monkeypatch.setenv("FMS_PREFORK", "0")
     code_b, text_b = run_deploy(procs, *args, "--out", str(b))
     assert code_a == code_b and code_a in (0, 3, 4), text_a + text_b
-    assert (a / "trajectory.csv").read_bytes() == (b / "trajectory.csv").read_bytes()
+    diff = first_difference((a / "trajectory.csv").read_bytes(), (b / "trajectory.csv").read_bytes())
+    assert diff is None, diff
     sa, sb = summary(a), summary(b)
     assert sa["link"] == sb["link"]
     assert sa["link"]["uplink"]["dropped"] > 0  # the link really dropped reports
@@ -189,7 +190,8 @@ def test_inprocess_runner_matches_the_processes(procs, tmp_path) -> None:
     assert code in (0, 3, 4), text
     r = run_inprocess(load_scenario("table1"), planner="direct", latency_ms=100, loss=0.2, seed=3)
     write_trajectory_csv(r.world.trajectory_rows(), tmp_path / "inproc.csv")
-    assert (tmp_path / "inproc.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+    diff = first_difference((tmp_path / "inproc.csv").read_bytes(), (out / "trajectory.csv").read_bytes())
+    assert diff is None, diff
 
 
 WALL_FIELDS = ("wall_time_s", "sim_wall_time_s", "ready_s")
@@ -219,7 +221,8 @@ def test_inprocess_and_processes_write_the_same_summary(procs, tmp_path, name) -
     a, b = summary(out), summary(tmp_path / "i")
     assert _comparable(a) == _comparable(b)
     assert a["ticks"] > 100 and a["interventions"] > 0  # a real run with advice over the link
-    assert (tmp_path / "i" / "trajectory.csv").read_bytes() == (out / "trajectory.csv").read_bytes()
+    diff = first_difference((tmp_path / "i" / "trajectory.csv").read_bytes(), (out / "trajectory.csv").read_bytes())
+    assert diff is None, diff
 
 
 def test_unreachable_goal_exits_2_naming_robot_and_goal(procs, tmp_path) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from cell.scenario import load_scenario
 from protocol import keys
 from protocol.messages import ObstacleTracks, RobotState, SonarScan, Tick, TickDone, VelocityCommand
+from protocol.runtime import IDLE_WAKEUP_S
 from world_sim.node import WorldNode, WorldNodeConfig
 from world_sim.world import World
 
@@ -17,6 +18,13 @@ def make(workcell: bool = True) -> WorldNode:
 
 def tick_of(outputs) -> Tick:
     return next(m for _, m in outputs if isinstance(m, Tick))
+
+
+def idle(n: WorldNode, t0: float, t1: float) -> list:
+    """The world's timer from ``t0`` (exclusive) to ``t1``, every IDLE_WAKEUP_S as its host runs
+    it (a longer gap is the world itself stopped); every output."""
+    steps = round((t1 - t0) / IDLE_WAKEUP_S)
+    return [o for i in range(1, steps + 1) for o in n.on_timer(round(t0 + i * IDLE_WAKEUP_S, 9))]
 
 
 def cmd(k: int) -> VelocityCommand:
@@ -75,7 +83,7 @@ def test_lockstep_stall_is_reported_with_what_is_missing() -> None:
     n.on_alive("workcell", "workcell", True, 0.0)
     n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 0.0)
     n.on_message(keys.sim_key(CELL, "tick_done"), TickDone(sender="workcell", tick=0), 0.0)
-    n.on_timer(100.0)  # tick 1: nothing came
+    idle(n, 0.0, 31.0)  # tick 1: nothing came
     assert n.done and "command of amr1" in (n.failure or "") and "workcell TickDone" not in (n.failure or "")
 
 
@@ -132,8 +140,8 @@ def _done(k: int) -> TickDone:
 def test_a_silent_workcell_is_left_out_and_rejoins_from_the_next_tick() -> None:
     n = _running()
     assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)).tick == 1  # TickDone 0 now due
-    assert n.on_timer(2.5) == []  # 1.5 s: still waiting (the agent waits for it as well)
-    out = n.on_timer(3.1)  # 2.1 s silent: left out; tick 1 is sent again, saying so, for the waiting agents
+    assert idle(n, 0.0, 2.5) == []  # 1.5 s: still waiting (the agent waits for it as well)
+    out = idle(n, 2.5, 3.1)  # 2.1 s silent: left out; tick 1 is sent again, saying so, for the waiting agents
     assert tick_of(out).tick == 1 and not tick_of(out).workcell and n.world.tick == 1
     assert n.workcell_degraded == [{"t_start_s": 0.1, "t_end_s": None, "why": "silent for 2.1 s"}]
     out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 3.15)  # the agent acts alone: the world steps
@@ -146,6 +154,23 @@ def test_a_silent_workcell_is_left_out_and_rejoins_from_the_next_tick() -> None:
     out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(3), 3.4)  # tick 3 decided from tick 3 on
     assert tick_of(out).tick == 4
     assert n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(4), 3.5) == []  # TickDone 3 due
+
+
+def test_a_stop_of_the_world_itself_is_nobodys_silence() -> None:
+    # a SIGSTOP of the world while TickDone 0 is due: the TickDone waits in its socket, and the
+    # first timer after the stop must not call the workcell silent (lockstep stays deterministic)
+    n = _running()
+    n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)
+    assert idle(n, 0.0, 1.5) == [] and n.on_timer(6.5) == []  # stopped 5 s
+    assert n.workcell_degraded == [] and n.stats(6.5)["stopped_s"] == 5.0
+    n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 6.51)
+    out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 6.52)
+    assert tick_of(out).tick == 2 and tick_of(out).workcell
+    # a silence still counts while the world runs: 0.5 s before the stop and 1.6 s after it
+    m = _running()
+    m.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)
+    assert idle(m, 0.0, 1.5) == [] and m.on_timer(6.5) == [] and idle(m, 6.5, 8.0) == []
+    assert not tick_of(m.on_timer(8.1)).workcell and m.workcell_degraded[0]["why"] == "silent for 2.1 s"
 
 
 def test_a_workcell_that_goes_away_leaves_the_robots_to_themselves() -> None:
@@ -186,5 +211,5 @@ def test_a_frame_no_command_came_for_is_sent_again() -> None:
     assert [m for _, m in again] == [m for _, m in first if m.tick == 0] and n.frames_resent == 1
     assert n.on_timer(1.5) == [] and len(n.on_timer(2.3)) == len(again) and n.frames_resent == 2
     assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 2.4)).tick == 1
-    assert n.on_timer(4.0) == []  # now it waits for the workcell's TickDone 0, not a lost frame
+    assert idle(n, 2.3, 4.0) == []  # now it waits for the workcell's TickDone 0, not a lost frame
     assert n.stats(4.0)["frames_resent"] == 2
