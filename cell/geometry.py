@@ -18,6 +18,7 @@ import numpy as np
 __all__ = [
     "STRAIGHT_EPS_RADPS",
     "arc_pose",
+    "clamp",
     "point_segment_distances",
     "sensor_angles",
     "time_from_rest_s",
@@ -26,6 +27,12 @@ __all__ = [
 ]
 
 STRAIGHT_EPS_RADPS = 1e-9  # [rad/s] below this |omega| a step integrates as a straight line
+
+
+def clamp(x, lo, hi):
+    """``np.clip(x, lo, hi)``'s numbers (``minimum(maximum(x, lo), hi)``) without its Python-level
+    dispatch, a few microseconds a call that the planners' thousands of calls a tick add up."""
+    return np.minimum(np.maximum(x, lo), hi)
 
 
 def wrap_angle(theta_rad: float) -> float:

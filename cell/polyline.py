@@ -13,6 +13,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from cell.geometry import clamp
+
 __all__ = ["cumulative_length", "direction_at", "point_at", "points_at", "project"]
 
 LENGTH_EPS_M = 1e-12  # [m] segments shorter than this have no direction
@@ -50,7 +52,7 @@ def points_at(points: np.ndarray, cum: np.ndarray, s: np.ndarray) -> np.ndarray:
     s = np.asarray(s, dtype=np.float64)
     if len(pts) == 1:
         return np.broadcast_to(pts[0], (len(s), 2)).copy()
-    i = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
+    i = clamp(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
     length = cum[i + 1] - cum[i]
     short = length <= LENGTH_EPS_M
     u = np.where(short, 0.0, (s - cum[i]) / np.where(short, 1.0, length))
@@ -86,8 +88,8 @@ def project(points: np.ndarray, cum: np.ndarray, p: Sequence[float], s_min: floa
     e = b - a
     len_sq = np.einsum("ij,ij->i", e, e)
     u = np.einsum("ij,ij->i", np.asarray(p, dtype=np.float64) - a, e) / np.where(len_sq > 0.0, len_sq, 1.0)
-    s = cum[:-1] + np.clip(u, 0.0, 1.0) * np.sqrt(len_sq)
-    s = np.clip(s, max(0.0, s_min), min(float(cum[-1]), s_max))
+    s = cum[:-1] + clamp(u, 0.0, 1.0) * np.sqrt(len_sq)
+    s = clamp(s, max(0.0, s_min), min(float(cum[-1]), s_max))
     q = points_at(pts, cum, s)
     d = np.hypot(q[:, 0] - p[0], q[:, 1] - p[1])
     return float(s[int(np.argmin(d))])

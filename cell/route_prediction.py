@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from cell.geometry import clamp
 from cell.motion import traversal
 from cell.scenario import ObstacleSpec
 
@@ -58,7 +59,7 @@ def localize(spec: ObstacleSpec, track_xy: Sequence[float], track_v: Sequence[fl
     seg_m = np.diff(cum)
     p, v = np.asarray(track_xy, dtype=np.float64), np.asarray(track_v, dtype=np.float64)
     u = np.einsum("ij,ij->i", p - a, e) / np.where(seg_m > LENGTH_EPS_M, seg_m**2, 1.0)
-    u = np.clip(u, 0.0, 1.0)
+    u = clamp(u, 0.0, 1.0)
     dist_m = np.hypot(*(a + u[:, None] * e - p).T)
     usable = seg_m > LENGTH_EPS_M
     if np.hypot(*v) >= STOPPED_SPEED_MPS:
@@ -83,7 +84,7 @@ def _state_at(spec: ObstacleSpec, s_m: np.ndarray) -> tuple[np.ndarray, ...]:
         s_m = np.minimum(s_m, total)
     else:
         s_m = np.fmod(s_m, total)
-    i = np.clip(np.searchsorted(cum, s_m, side="right") - 1, 0, len(cum) - 2)
+    i = clamp(np.searchsorted(cum, s_m, side="right") - 1, 0, len(cum) - 2)
     a, b = pts[i], pts[i + 1]
     length = cum[i + 1] - cum[i]
     stopped |= length <= 0.0

@@ -33,6 +33,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
+from cell.geometry import clamp
 from cell.scenario import Scenario
 
 if TYPE_CHECKING:  # networkx is imported where a graph is built: most processes never need it
@@ -103,6 +104,59 @@ class Layout:
     def obstacles(self) -> BaseGeometry:
         """Every wall and machine as one geometry."""
         return shapely.union_all([*self.walls, *self.machines])
+
+    @cached_property
+    def _edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every wall and machine edge as ``(S, 4)`` segments and their bounding boxes ``(S, 4)``."""
+        lines = [shapely.get_coordinates(w) for w in self.walls]
+        lines += [shapely.get_coordinates(m.exterior) for m in self.machines]  # closed rings
+        seg = np.concatenate([np.hstack((c[:-1], c[1:])) for c in lines]) if lines else np.zeros((0, 4))
+        box = np.stack([np.minimum(seg[:, 0], seg[:, 2]), np.minimum(seg[:, 1], seg[:, 3]),
+                        np.maximum(seg[:, 0], seg[:, 2]), np.maximum(seg[:, 1], seg[:, 3])], axis=1)
+        return seg, box
+
+    @cached_property
+    def _rings(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each machine's ring as ``(E, 4)`` edges with its bounding box ``(4,)``."""
+        out = []
+        for m in self.machines:
+            c = shapely.get_coordinates(m.exterior)
+            out.append((np.hstack((c[:-1], c[1:])), np.array(m.bounds)))
+        return out
+
+    def clearance(self, x: np.ndarray, y: np.ndarray, cap_m: float) -> np.ndarray:
+        """Distance [m] from points ``x, y`` (any one shape) to the nearest wall or machine, 0
+        inside a machine, as ``shapely.distance(self.obstacles, points)`` gives it where it is
+        below ``cap_m``, and ``cap_m`` elsewhere (so only the edges within ``cap_m`` of the
+        points are looked at). Pure numpy: a planner asks this for thousands of points a tick."""
+        x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+        px, py = x.ravel(), y.ravel()
+        out = np.full(px.shape, float(cap_m))
+        if not px.size:
+            return out.reshape(x.shape)
+        lo_x, hi_x, lo_y, hi_y = px.min(), px.max(), py.min(), py.max()
+        seg, box = self._edges
+        near = ((box[:, 0] <= hi_x + cap_m) & (box[:, 2] >= lo_x - cap_m)
+                & (box[:, 1] <= hi_y + cap_m) & (box[:, 3] >= lo_y - cap_m))
+        if near.any():
+            s = seg[near]
+            ax, ay = s[:, 0], s[:, 1]
+            ex, ey = s[:, 2] - ax, s[:, 3] - ay
+            len_sq = ex * ex + ey * ey
+            wx, wy = px[:, None] - ax, py[:, None] - ay  # (P, S)
+            u = clamp((wx * ex + wy * ey) / np.where(len_sq > 0.0, len_sq, 1.0), 0.0, 1.0)
+            d = np.hypot(wx - u * ex, wy - u * ey).min(axis=1)
+            np.minimum(out, d, out=out)
+        for edges, (bx0, by0, bx1, by1) in self._rings:  # inside a machine: 0 (even-odd crossings)
+            if bx0 > hi_x or bx1 < lo_x or by0 > hi_y or by1 < lo_y:
+                continue
+            x0, y0, x1, y1 = edges[:, 0], edges[:, 1], edges[:, 2], edges[:, 3]
+            straddle = (y0 > py[:, None]) != (y1 > py[:, None])  # (P, E)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cross_x = x0 + (py[:, None] - y0) * (x1 - x0) / (y1 - y0)
+            inside = (straddle & (px[:, None] < cross_x)).sum(axis=1) % 2 == 1
+            out[inside] = 0.0
+        return out.reshape(x.shape)
 
     def visibility(self, clearance_m: float) -> VisibilityGraph:
         """The visibility graph for a disc of radius ``clearance_m`` (built once, then cached)."""

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cell.geometry import clamp
+
 __all__ = ["infer", "infer_rows", "rule_relation", "trapezoid"]
 
 _EPS = 1e-12  # denominator below which the centre of area is undefined
@@ -43,7 +45,7 @@ def trapezoid(x: np.ndarray | float, mf: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         rise = np.where(b > a, (x - a) / np.where(b > a, b - a, 1.0), (x >= a) * 1.0)
         fall = np.where(d > c, (d - x) / np.where(d > c, d - c, 1.0), (x <= d) * 1.0)
-    return np.clip(np.minimum(rise, fall), 0.0, 1.0)
+    return clamp(np.minimum(rise, fall), 0.0, 1.0)
 
 
 def rule_relation(rules: np.ndarray, weights: np.ndarray, n_out: int) -> np.ndarray:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cell.geometry import clamp
 from robot_agent.fuzzy import trapezoid
 
 __all__ = ["DepthTable", "SectorGeometry"]
@@ -94,7 +95,7 @@ class SectorGeometry:
         gap = self.half_width_m**2 - lat * lat
         blocks = (gap > 0.0) & (along > 0.0)
         reach = np.where(blocks, along - np.sqrt(np.maximum(gap, 0.0)), np.inf)
-        return np.clip(reach.min(axis=-1), 0.0, self.max_range_m)
+        return clamp(reach.min(axis=-1), 0.0, self.max_range_m)
 
 
 @dataclass(frozen=True)

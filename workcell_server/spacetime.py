@@ -34,6 +34,7 @@ import numpy as np
 import shapely
 from pydantic import BaseModel, ConfigDict, Field
 
+from cell.geometry import clamp
 from cell.polyline import cumulative_length, project
 from cell.route_prediction import predict as predict_along_route
 from cell.routing import NoRouteError
@@ -104,9 +105,9 @@ class _Path:
 
     def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points (..., 2) and left normals (..., 2) at arc lengths ``s`` (clamped to the ends)."""
-        s = np.clip(s, 0.0, self.cum[-1])
+        s = clamp(s, 0.0, self.cum[-1])
         xy = np.stack([np.interp(s, self.cum, self.pts[:, 0]), np.interp(s, self.cum, self.pts[:, 1])], -1)
-        i = np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.dirs) - 1)
+        i = clamp(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.dirs) - 1)
         d = self.dirs[i]
         return xy, np.stack([-d[..., 1], d[..., 0]], -1)
 
@@ -303,7 +304,7 @@ class SpacetimePlanner:
         e0 = float(np.dot(np.array([x, y]) - p0, n0))  # signed lateral offset now
         vt = np.array(fracs) * robot.max_speed_mps  # (F,) target speeds
         a = robot.max_accel_mps2 or math.inf
-        speeds = vt[:, None] + (v - vt[:, None]) * np.clip(1.0 - a * t[None, :] / np.maximum(
+        speeds = vt[:, None] + (v - vt[:, None]) * clamp(1.0 - a * t[None, :] / np.maximum(
             np.abs(v - vt[:, None]), 1e-9), 0.0, 1.0)  # (F, N) accel-limited
         ds = speeds * st.step_s  # (F, N) [m] distance driven per step
         # the lateral offset moves towards its target at up to atan(lateral_slope) from the route
@@ -348,12 +349,12 @@ class SpacetimePlanner:
                 n_first = int(np.argmax(nom.any(axis=1)))
                 who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
         if self.routes is not None and (self.routes.layout.walls or self.routes.layout.machines):
-            pts = shapely.points(px.ravel(), py.ravel())
-            clear = shapely.distance(self.routes.layout.obstacles, pts).reshape(px.shape)
             # the wall margin is kept where there is room for it; a robot already closer than that
             # (pushed by its avoidance) only must not get closer still, or it could never move
-            here = float(shapely.distance(self.routes.layout.obstacles, shapely.Point(x0, y0)))
+            layout, cap = self.routes.layout, radius_m + st.wall_margin_m + WALL_SLACK_M  # nothing farther counts
+            here = float(layout.clearance(np.array(x0), np.array(y0), cap))
             keep = max(min(radius_m + st.wall_margin_m, here - WALL_SLACK_M), radius_m)
+            clear = layout.clearance(px, py, cap)
             wall_pen = np.maximum(keep - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
             hard = np.maximum(hard, np.maximum(radius_m - clear, 0.0))
@@ -388,7 +389,7 @@ class SpacetimePlanner:
         ov = np.stack([fut_x[others, -1] - fut_x[others, -2], fut_y[others, -1] - fut_y[others, -2]], -1) / st.step_s
         rel = np.stack([fut_x[others, -1], fut_y[others, -1]], -1)[None] - np.stack([px[:, -1], py[:, -1]], -1)[:, None]
         ttc = time_to_contact(rel, rv[:, None, :] - ov[None, :, :], radius_m + pred.radius_m[others] + st.margin_m)
-        return np.clip(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
+        return clamp(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
     def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, near: np.ndarray, contact: np.ndarray,
               depth: np.ndarray, risk: np.ndarray, v: float, side: float, meets_robot: bool = False) -> np.ndarray:

@@ -16,7 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cell.geometry import sensor_angles
+from cell.geometry import clamp, sensor_angles
 from cell.scenario import SonarSpec
 
 __all__ = ["add_noise", "cast_ring", "ray_distances"]
@@ -207,4 +207,4 @@ def add_noise(ranges: np.ndarray, spec: SonarSpec, rng: np.random.Generator) -> 
     noisy = r + spec.noise_std_m * rng.standard_normal(r.shape)
     dropped = rng.random(r.shape) < spec.dropout
     noisy = np.where(dropped, spec.max_range_m, noisy)
-    return np.clip(noisy, spec.min_range_m, spec.max_range_m)
+    return clamp(noisy, spec.min_range_m, spec.max_range_m)

@@ -174,3 +174,21 @@ def test_free_reach_pulls_a_point_back_to_where_the_way_has_room() -> None:
     assert y == 0.0 and 1.25 <= x <= 1.7  # stops short of the wall by the clearance
     assert free_reach(wall, (1.75, 0.0), (4.0, 0.0), 0.3) is None  # no room even for the first step
     assert free_reach(Layout.from_geometry(), (0.0, 0.0), (4.0, 0.0), 0.3) == (4.0, 0.0)
+
+
+@pytest.mark.parametrize("cap_m", [0.45, 50.0])
+def test_clearance_is_shapelys_distance_below_its_cap(cap_m) -> None:
+    rng = np.random.default_rng(11)
+    cup = [(4, 4), (8, 4), (8, 8), (7, 8), (7, 5), (5, 5), (5, 8), (4, 8)]  # not convex
+    for k in range(8):
+        layout = _random_layout(rng) if k else Layout.from_geometry([[(0, 0), (12, 0)]], [cup])
+        x, y = rng.uniform(-1.0, 13.0, (2, 40, 30))
+        ref = shapely.distance(layout.obstacles, shapely.points(x.ravel(), y.ravel())).reshape(x.shape)
+        got = layout.clearance(x, y, cap_m)
+        assert got.shape == x.shape
+        np.testing.assert_allclose(got, np.minimum(ref, cap_m), rtol=0.0, atol=1e-12)
+    # deep inside a machine, far from every edge, and no points at all
+    block = Layout.from_geometry([], [_box(0, 0, 10, 10)])
+    assert block.clearance(np.array([5.0]), np.array([5.0]), 0.5)[0] == 0.0
+    assert Layout.from_geometry().clearance(np.zeros(0), np.zeros(0), 1.0).shape == (0,)
+    assert Layout.from_geometry().clearance(np.ones(3), np.ones(3), 1.0).tolist() == [1.0] * 3
