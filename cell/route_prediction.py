@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -54,22 +56,45 @@ def localize(spec: ObstacleSpec, track_xy: Sequence[float], track_v: Sequence[fl
     Raises:
         ValueError: ``spec`` has no waypoints.
     """
-    pts, cum, _ = _route(spec)
-    a, e = pts[:-1], np.diff(pts, axis=0)
-    seg_m = np.diff(cum)
-    p, v = np.asarray(track_xy, dtype=np.float64), np.asarray(track_v, dtype=np.float64)
-    u = np.einsum("ij,ij->i", p - a, e) / np.where(seg_m > LENGTH_EPS_M, seg_m**2, 1.0)
-    u = clamp(u, 0.0, 1.0)
-    dist_m = np.hypot(*(a + u[:, None] * e - p).T)
-    usable = seg_m > LENGTH_EPS_M
-    if np.hypot(*v) >= STOPPED_SPEED_MPS:
-        agrees = usable & (e @ v > 0.0)
+    g = _segments(spec)
+    px, py = float(track_xy[0]), float(track_xy[1])
+    vx, vy = float(track_v[0]), float(track_v[1])
+    u = clamp(((px - g.ax) * g.ex + (py - g.ay) * g.ey) / g.denom, 0.0, 1.0)
+    dist_m = np.hypot(g.ax + u * g.ex - px, g.ay + u * g.ey - py)
+    usable = g.usable
+    if math.hypot(vx, vy) >= STOPPED_SPEED_MPS:
+        agrees = usable & (g.ex * vx + g.ey * vy > 0.0)
         usable = agrees if agrees.any() else usable
     if not usable.any():  # a route of no length
         return 0.0
     dist_m = np.where(usable, dist_m, np.inf)
     i = len(dist_m) - 1 - int(np.argmin(dist_m[::-1]))  # ties: the later pass
-    return float(cum[i] + u[i] * seg_m[i])
+    return float(g.cum[i] + u[i] * g.seg_m[i])
+
+
+@dataclass(frozen=True)
+class _Segments:
+    """A traversal's segments as columns (S,): start, direction vector, length, the divisor of
+    the projection (length squared, 1 where it is too short to use) and which are usable."""
+
+    ax: np.ndarray
+    ay: np.ndarray
+    ex: np.ndarray
+    ey: np.ndarray
+    seg_m: np.ndarray
+    denom: np.ndarray
+    usable: np.ndarray
+    cum: np.ndarray
+
+
+@lru_cache(maxsize=256)
+def _segments(spec: ObstacleSpec) -> _Segments:
+    pts, cum, _ = _route(spec)
+    e = np.diff(pts, axis=0)
+    seg_m = np.diff(cum)
+    usable = seg_m > LENGTH_EPS_M
+    return _Segments(pts[:-1, 0].copy(), pts[:-1, 1].copy(), e[:, 0].copy(), e[:, 1].copy(), seg_m,
+                     np.where(usable, seg_m**2, 1.0), usable, cum)
 
 
 def _state_at(spec: ObstacleSpec, s_m: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -78,22 +103,24 @@ def _state_at(spec: ObstacleSpec, s_m: np.ndarray) -> tuple[np.ndarray, ...]:
     if total <= 0.0:
         zero = np.zeros_like(s_m)
         return zero + pts[0, 0], zero + pts[0, 1], zero, zero.copy()
-    stopped = np.zeros(s_m.shape, dtype=bool)
+    g = _segments(spec)
+    ended = None
     if spec.repeat == "once":
-        stopped = s_m >= total
+        ended = s_m >= total
         s_m = np.minimum(s_m, total)
     else:
         s_m = np.fmod(s_m, total)
     i = clamp(np.searchsorted(cum, s_m, side="right") - 1, 0, len(cum) - 2)
-    a, b = pts[i], pts[i + 1]
-    length = cum[i + 1] - cum[i]
-    stopped |= length <= 0.0
+    length = g.seg_m[i]
+    stopped = length <= 0.0 if ended is None else ended | (length <= 0.0)
     safe = np.where(stopped, 1.0, length)
     frac = np.where(stopped, 0.0, (s_m - cum[i]) / safe)
-    x = np.where(stopped & (s_m >= total), pts[-1, 0], a[:, 0] + frac * (b[:, 0] - a[:, 0]))
-    y = np.where(stopped & (s_m >= total), pts[-1, 1], a[:, 1] + frac * (b[:, 1] - a[:, 1]))
-    vx = np.where(stopped, 0.0, spec.speed_mps * (b[:, 0] - a[:, 0]) / safe)
-    vy = np.where(stopped, 0.0, spec.speed_mps * (b[:, 1] - a[:, 1]) / safe)
+    ex, ey = g.ex[i], g.ey[i]
+    x, y = g.ax[i] + frac * ex, g.ay[i] + frac * ey
+    if ended is not None and ended.any():
+        x, y = np.where(ended, pts[-1, 0], x), np.where(ended, pts[-1, 1], y)
+    vx = np.where(stopped, 0.0, spec.speed_mps * ex / safe)
+    vy = np.where(stopped, 0.0, spec.speed_mps * ey / safe)
     return x, y, vx, vy
 
 
