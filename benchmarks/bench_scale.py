@@ -33,7 +33,7 @@ from cell.routing import Layout
 from cell.scenario import scenario_from_dict
 from workcell_server.config import load_workcell_config
 from workcell_server.planner import WorkcellPlanner
-from workcell_server.routes import RouteManager, parking_layout
+from workcell_server.routes import RouteManager
 from workcell_server.spacetime import SpacetimePlanner
 from workcell_server.views import MoverView, RobotView
 
@@ -107,7 +107,7 @@ def decision_ms(doc: dict[str, Any], count: int) -> dict[str, float]:
     robots, movers = views(doc)
     known = {o.id: o for o in sc.obstacles if o.route_known}
     layout = Layout.from_scenario(sc)  # as the workcell builds them (workcell_server.main)
-    routes = RouteManager(layout, parked=parking_layout(layout, list(known.values())))
+    routes = RouteManager.knowing(layout, list(known.values()))
     planners = {"paper": WorkcellPlanner(cfg, sc.dt_s),
                 "spacetime": SpacetimePlanner(cfg, sc.dt_s, routes=routes, known_routes=known)}
     out = {}

@@ -32,7 +32,7 @@ from protocol.session import (
 from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
-from workcell_server.routes import RouteManager, check_routes, parking_layout, patrol_layout
+from workcell_server.routes import RouteManager, check_routes
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
 from workcell_server.vo import VOConfig
 
@@ -78,7 +78,7 @@ def build_routes(args: argparse.Namespace, cell: Scenario | None, known: dict | 
         return None
     layout = Layout.from_scenario(cell)
     vehicles = list((known or {}).values())
-    routes = RouteManager(layout, parked=parking_layout(layout, vehicles), patrols=patrol_layout(layout, vehicles))
+    routes = RouteManager.knowing(layout, vehicles)
     check_routes(cell, routes.layout, routes.config.margin_m)  # a goal nobody can reach: an error now
     return routes
 

@@ -146,7 +146,8 @@ class RouteManager:
     def __init__(self, layout: Layout, config: RouteConfig | None = None, parked: Layout | None = None,
                  patrols: Layout | None = None) -> None:
         self.layout = layout
-        self.patrols = patrols  # the layout with the corridors where known vehicles patrol or loop
+        # the layout with the corridors where known vehicles patrol or loop (and their parking places)
+        self.patrols = patrols
         self.config = config or RouteConfig()
         # the layout with the places where vehicles on known one-way routes end up parked: routes
         # keep clear of them where they can (a parked cart on a route corner blocks it for good)
@@ -154,6 +155,13 @@ class RouteManager:
         self._tracks: dict[str, _Track] = {}
         self.plans: list[RoutePlan] = []  # every version planned, in order
         self.stalls: dict[str, int] = {}  # robot id -> stalls detected
+
+    @classmethod
+    def knowing(cls, layout: Layout, known: Sequence[ObstacleSpec], config: RouteConfig | None = None) -> RouteManager:
+        """The route guard of a workcell that knows the routes of the ``known`` vehicles: routes
+        keep clear of where the one-way ones park, and a route round the patrols of those too."""
+        parked = parking_layout(layout, known)
+        return cls(layout, config, parked=parked, patrols=patrol_layout(parked or layout, known))
 
     def plan(self, robot_id: str, start: tuple[float, float], goal: tuple[float, float], radius_m: float,
              t_s: float, reason: str = "plan", route: PlannedRoute | None = None) -> RoutePlan:

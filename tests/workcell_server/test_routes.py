@@ -75,7 +75,7 @@ def test_no_stall_while_moving_or_while_avoidance_steers_it() -> None:
 def test_a_robot_waiting_in_a_patrolled_aisle_is_routed_round_it() -> None:
     # two aisles to the goal past a block; an AGV patrols the short one (y = 0)
     block = Layout.from_geometry(machines=[[(1.0, 0.6), (3.0, 0.6), (3.0, 2.4), (1.0, 2.4)]],
-                                 walls=[[(-1.0, -0.6), (5.0, -0.6)], [(-1.0, 3.6), (5.0, 3.6)]])
+                                 walls=[[(-1.0, -0.6), (5.0, -0.6), (5.0, 3.6), (-1.0, 3.6), (-1.0, -0.6)]])
     agv = ObstacleSpec(id="agv", radius_m=0.3, speed_mps=0.3, waypoints=((0.5, 0.0), (3.5, 0.0)), repeat="patrol",
                        route_known=True)
     rm = RouteManager(block, RouteConfig(traffic_s=5.0), patrols=patrol_layout(block, [agv]))
@@ -89,10 +89,15 @@ def test_a_robot_waiting_in_a_patrolled_aisle_is_routed_round_it() -> None:
             break
     assert plans and plans[0].reason == "replan" and t == pytest.approx(5.0)
     assert max(y for _, y in plans[0].waypoints) > 2.4  # round the block, clear of the patrol
-    # without patrols it waits on the short way (the stall guard does not act while advised)
-    quiet = RouteManager(block, RouteConfig(traffic_s=5.0))
-    quiet.update(0.0, [situation(0.0, 0.0)])
-    assert all(quiet.update(0.1 * k, [situation(0.1 * k, 0.0, held=1, advised=True)])[0] == [] for k in range(1, 80))
+    # it waits on the short way without patrols (the stall guard does not act while advised), and
+    # where a cart parks in the long way round: a route round the patrol must not end at it
+    cart = ObstacleSpec(id="cart", radius_m=0.3, speed_mps=0.3, waypoints=((4.5, 3.0), (2.0, 3.0)), route_known=True)
+    for quiet in (RouteManager(block, RouteConfig(traffic_s=5.0)),
+                  RouteManager.knowing(block, [agv, cart], RouteConfig(traffic_s=5.0))):
+        quiet.update(0.0, [situation(0.0, 0.0)])
+        assert all(quiet.update(0.1 * k, [situation(0.1 * k, 0.0, held=1, advised=True)])[0] == []
+                   for k in range(1, 80))
+    assert RouteManager.knowing(block, [agv], RouteConfig(traffic_s=5.0)).patrols is not None
 
 
 def test_unreachable_goal_is_an_error_naming_robot_and_goal() -> None:
