@@ -225,17 +225,13 @@ class RouteManager:
                 track = self._tracks[r.id] = self._fresh(r, t_s)
             if not r.done:
                 self._locate(track, r)
-            if not r.done and self._in_traffic(track, r, t_s):
-                try:
-                    route = plan_route(self.patrols, (r.x, r.y), r.goal, r.radius_m, self.config.margin_m)
-                except NoRouteError:
-                    pass
-                else:
-                    self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="replan", route=route)
-                    track = self._tracks[r.id]
-                    self._locate(track, r)
-                    log.info("t=%.1f s: %s waits in traffic; routed clear of the patrols (version %d)",
-                             t_s, r.id, track.plan.version)
+            route = self._round_patrols(track, r) if not r.done and self._in_traffic(track, r, t_s) else None
+            if route is not None:
+                self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="replan", route=route)
+                track = self._tracks[r.id]
+                self._locate(track, r)
+                log.info("t=%.1f s: %s waits in traffic; routed clear of the patrols (version %d)",
+                         t_s, r.id, track.plan.version)
             if not r.done and self._stalled(track, r, t_s):
                 self.stalls[r.id] = self.stalls.get(r.id, 0) + 1
                 self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="stall")
@@ -259,6 +255,18 @@ class RouteManager:
             return False
         track.best_t = t_s
         return True
+
+    def _round_patrols(self, track: _Track, r: RobotSituation) -> PlannedRoute | None:
+        """A route clear of the patrols for a robot waiting in traffic, if there is one no longer
+        than the route it has left plus what ``traffic_s`` more of waiting would let it drive
+        (a way round the whole floor is worse than waiting for the patrol to pass)."""
+        assert self.patrols is not None
+        try:
+            route = plan_route(self.patrols, (r.x, r.y), r.goal, r.radius_m, self.config.margin_m)
+        except NoRouteError:
+            return None
+        left = float(track.cum[-1]) - track.s_m
+        return route if route.length_m <= left + self.config.traffic_s * r.max_speed_mps else None
 
     def _fresh(self, r: RobotSituation, t_s: float) -> _Track:
         self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s)

@@ -72,32 +72,40 @@ def test_no_stall_while_moving_or_while_avoidance_steers_it() -> None:
     assert rm.stalls == {}
 
 
+def _waits(rm: RouteManager, steps: int = 200) -> tuple[float, list]:
+    """The robot held where it is (advised by the avoidance) for up to ``steps`` rounds of 0.1 s:
+    the time of the first route sent after the first one, and that route (none: [])."""
+    rm.update(0.0, [situation(0.0, 0.0)])
+    for k in range(1, steps + 1):
+        t = 0.1 * k
+        plans, _ = rm.update(t, [situation(t, 0.0, held=1, advised=True)])
+        if plans:
+            return t, plans
+    return math.inf, []
+
+
 def test_a_robot_waiting_in_a_patrolled_aisle_is_routed_round_it() -> None:
-    # two aisles to the goal past a block; an AGV patrols the short one (y = 0)
+    # two aisles to the goal past a block; an AGV patrols the short one (y = 0): the way round
+    # is 9.2 m against 4 m
     block = Layout.from_geometry(machines=[[(1.0, 0.6), (3.0, 0.6), (3.0, 2.4), (1.0, 2.4)]],
                                  walls=[[(-1.0, -0.6), (5.0, -0.6), (5.0, 3.6), (-1.0, 3.6), (-1.0, -0.6)]])
     agv = ObstacleSpec(id="agv", radius_m=0.3, speed_mps=0.3, waypoints=((0.5, 0.0), (3.5, 0.0)), repeat="patrol",
                        route_known=True)
-    rm = RouteManager(block, RouteConfig(traffic_s=5.0), patrols=patrol_layout(block, [agv]))
+    cfg = RouteConfig(traffic_s=14.0)  # 14 s more of waiting would cover 5.6 m at 0.4 m/s: 4 + 5.6 > 9.2
+    rm = RouteManager(block, cfg, patrols=patrol_layout(block, [agv]))
     rm.update(0.0, [situation(0.0, 0.0)])
     assert rm.route_points("amr1")[:, 1].max() < 0.6  # the short way, along the patrol
-    plans = []
-    for k in range(1, 80):  # waiting where it is, advised by the avoidance, for 8 s
-        t = 0.1 * k
-        plans, _ = rm.update(t, [situation(t, 0.0, held=1, advised=True)])
-        if plans:
-            break
-    assert plans and plans[0].reason == "replan" and t == pytest.approx(5.0)
+    t, plans = _waits(rm)
+    assert plans[0].reason == "replan" and t == pytest.approx(14.0)
     assert max(y for _, y in plans[0].waypoints) > 2.4  # round the block, clear of the patrol
-    # it waits on the short way without patrols (the stall guard does not act while advised), and
-    # where a cart parks in the long way round: a route round the patrol must not end at it
+    # it waits on the short way: without patrols (the stall guard does not act while advised);
+    # where a cart parks in the long way round (a route round the patrol must not end at it);
+    # and where the way round is longer than the way left plus 5 s more of waiting would drive
     cart = ObstacleSpec(id="cart", radius_m=0.3, speed_mps=0.3, waypoints=((4.5, 3.0), (2.0, 3.0)), route_known=True)
-    for quiet in (RouteManager(block, RouteConfig(traffic_s=5.0)),
-                  RouteManager.knowing(block, [agv, cart], RouteConfig(traffic_s=5.0))):
-        quiet.update(0.0, [situation(0.0, 0.0)])
-        assert all(quiet.update(0.1 * k, [situation(0.1 * k, 0.0, held=1, advised=True)])[0] == []
-                   for k in range(1, 80))
-    assert RouteManager.knowing(block, [agv], RouteConfig(traffic_s=5.0)).patrols is not None
+    assert _waits(RouteManager(block, cfg)) == (math.inf, [])
+    assert _waits(RouteManager.knowing(block, [agv, cart], cfg)) == (math.inf, [])
+    assert _waits(RouteManager.knowing(block, [agv], RouteConfig(traffic_s=5.0))) == (math.inf, [])
+    assert _waits(RouteManager.knowing(block, [agv], cfg))[0] == pytest.approx(14.0)
 
 
 def test_unreachable_goal_is_an_error_naming_robot_and_goal() -> None:
