@@ -8,8 +8,9 @@ watches the robot's progress along it: a robot that gains less than ``min_progre
 stalled; the workcell re-plans from where the robot is and sends a detour subgoal on the new
 route. One that gains less than that in ``traffic_s``, advised or not (held by the avoidance
 behind a vehicle that patrols its aisle), is re-planned clear of the corridors of the known
-patrols and loops where there is such a route. Pure logic, no bus: the node turns the returned
-records into messages.
+patrols and loops and of the parking places, where there is such a route no longer than the route
+left plus what the robot could have driven while it waited. Pure logic, no bus: the node turns the
+returned records into messages.
 
     routes = RouteManager(layout, RouteConfig())
     plans, detours = routes.update(t_s, robot_views)
@@ -137,7 +138,8 @@ class _Track:
     quiet_until_s: float = -math.inf
     stale: bool = False  # something stopped on it: plan it again
     best_s: float = -math.inf  # [m] the farthest along the route it has been ...
-    best_t: float = -math.inf  # [s] ... since this time, less min_progress_m
+    best_t: float = -math.inf  # [s] ... since this time, less min_progress_m (restarts at each traffic re-plan)
+    moved_t: float = -math.inf  # [s] when it last gained min_progress_m along the route
 
 
 class RouteManager:
@@ -225,7 +227,7 @@ class RouteManager:
                 track = self._tracks[r.id] = self._fresh(r, t_s)
             if not r.done:
                 self._locate(track, r)
-            route = self._round_patrols(track, r) if not r.done and self._in_traffic(track, r, t_s) else None
+            route = self._round_patrols(track, r, t_s) if not r.done and self._in_traffic(track, r, t_s) else None
             if route is not None:
                 self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s, reason="replan", route=route)
                 track = self._tracks[r.id]
@@ -249,24 +251,25 @@ class RouteManager:
         if self.patrols is None or math.dist((r.x, r.y), r.goal) < self.config.goal_slack_m:
             return False
         if track.s_m > track.best_s + self.config.min_progress_m or track.best_t == -math.inf:
-            track.best_s, track.best_t = track.s_m, t_s
+            track.best_s, track.best_t, track.moved_t = track.s_m, t_s, t_s
             return False
         if t_s - track.best_t < self.config.traffic_s:
             return False
         track.best_t = t_s
         return True
 
-    def _round_patrols(self, track: _Track, r: RobotSituation) -> PlannedRoute | None:
+    def _round_patrols(self, track: _Track, r: RobotSituation, t_s: float) -> PlannedRoute | None:
         """A route clear of the patrols for a robot waiting in traffic, if there is one no longer
-        than the route it has left plus what ``traffic_s`` more of waiting would let it drive
-        (a way round the whole floor is worse than waiting for the patrol to pass)."""
+        than the route it has left plus what it could have driven at top speed while it waited
+        (a way round the whole floor is worse than a short wait for the patrol to pass, and
+        better than a long one)."""
         assert self.patrols is not None
         try:
             route = plan_route(self.patrols, (r.x, r.y), r.goal, r.radius_m, self.config.margin_m)
         except NoRouteError:
             return None
         left = float(track.cum[-1]) - track.s_m
-        return route if route.length_m <= left + self.config.traffic_s * r.max_speed_mps else None
+        return route if route.length_m <= left + (t_s - track.moved_t) * r.max_speed_mps else None
 
     def _fresh(self, r: RobotSituation, t_s: float) -> _Track:
         self.plan(r.id, (r.x, r.y), r.goal, r.radius_m, t_s)

@@ -91,20 +91,20 @@ def test_a_robot_waiting_in_a_patrolled_aisle_is_routed_round_it() -> None:
                                  walls=[[(-1.0, -0.6), (5.0, -0.6), (5.0, 3.6), (-1.0, 3.6), (-1.0, -0.6)]])
     agv = ObstacleSpec(id="agv", radius_m=0.3, speed_mps=0.3, waypoints=((0.5, 0.0), (3.5, 0.0)), repeat="patrol",
                        route_known=True)
-    cfg = RouteConfig(traffic_s=14.0)  # 14 s more of waiting would cover 5.6 m at 0.4 m/s: 4 + 5.6 > 9.2
+    cfg = RouteConfig(traffic_s=14.0)  # 14 s of waiting would have driven 5.6 m at 0.4 m/s: 4 + 5.6 > 9.2
     rm = RouteManager(block, cfg, patrols=patrol_layout(block, [agv]))
     rm.update(0.0, [situation(0.0, 0.0)])
     assert rm.route_points("amr1")[:, 1].max() < 0.6  # the short way, along the patrol
     t, plans = _waits(rm)
     assert plans[0].reason == "replan" and t == pytest.approx(14.0)
     assert max(y for _, y in plans[0].waypoints) > 2.4  # round the block, clear of the patrol
-    # it waits on the short way: without patrols (the stall guard does not act while advised);
-    # where a cart parks in the long way round (a route round the patrol must not end at it);
-    # and where the way round is longer than the way left plus 5 s more of waiting would drive
+    # looked at every 5 s, the way round is taken once the wait would have driven 5.2 m: at 15 s
+    assert _waits(RouteManager.knowing(block, [agv], RouteConfig(traffic_s=5.0)))[0] == pytest.approx(15.0)
+    # it waits on the short way without patrols (the stall guard does not act while advised), and
+    # where a cart parks in the long way round (a route round the patrol must not end at it)
     cart = ObstacleSpec(id="cart", radius_m=0.3, speed_mps=0.3, waypoints=((4.5, 3.0), (2.0, 3.0)), route_known=True)
     assert _waits(RouteManager(block, cfg)) == (math.inf, [])
     assert _waits(RouteManager.knowing(block, [agv, cart], cfg)) == (math.inf, [])
-    assert _waits(RouteManager.knowing(block, [agv], RouteConfig(traffic_s=5.0))) == (math.inf, [])
     assert _waits(RouteManager.knowing(block, [agv], cfg))[0] == pytest.approx(14.0)
 
 
