@@ -45,6 +45,8 @@ def test_a_frozen_agent_or_world_changes_nothing_in_lockstep(procs, hub, tmp_pat
     codes, _, base = _run(procs, hub, tmp_path / "clean", None)
     codes_f, stats, traj = _run(procs, hub, tmp_path / "frozen", frozen)
     assert codes["world"] == codes_f["world"] == 0 and stats["failure"] is None
+    if frozen == "world":  # it knows it was stopped, and counted that time as nobody's silence
+        assert stats["stopped_s"] >= FREEZE_S - 1.0 and stats["workcell_degraded"] == []
     # lockstep: the same trajectory, byte for byte, however long the pause
     diff = first_difference(traj, base)
     assert diff is None, diff
