@@ -20,6 +20,7 @@ __all__ = [
     "arc_pose",
     "clamp",
     "point_segment_distances",
+    "points_segment_distances",
     "sensor_angles",
     "time_from_rest_s",
     "unicycle_step",
@@ -107,3 +108,14 @@ def point_segment_distances(point: np.ndarray, segments: np.ndarray) -> np.ndarr
     np.clip(u, 0.0, 1.0, out=u)
     d = w - u[:, None] * e
     return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+
+def points_segment_distances(px: np.ndarray, py: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Distances [m] from each of P points ``px, py`` ``(P,)`` to each of ``(K, 4)`` segments ->
+    ``(P, K)``: :func:`point_segment_distances` for many points at once (a planner's candidates)."""
+    ax, ay = segments[:, 0], segments[:, 1]
+    ex, ey = segments[:, 2] - ax, segments[:, 3] - ay
+    len_sq = ex * ex + ey * ey
+    wx, wy = px[:, None] - ax, py[:, None] - ay
+    u = clamp((wx * ex + wy * ey) / np.where(len_sq > 0.0, len_sq, 1.0), 0.0, 1.0)
+    return np.hypot(wx - u * ex, wy - u * ey)

@@ -33,7 +33,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
-from cell.geometry import clamp
+from cell.geometry import points_segment_distances
 from cell.scenario import Scenario
 
 if TYPE_CHECKING:  # networkx is imported where a graph is built: most processes never need it
@@ -139,14 +139,7 @@ class Layout:
         near = ((box[:, 0] <= hi_x + cap_m) & (box[:, 2] >= lo_x - cap_m)
                 & (box[:, 1] <= hi_y + cap_m) & (box[:, 3] >= lo_y - cap_m))
         if near.any():
-            s = seg[near]
-            ax, ay = s[:, 0], s[:, 1]
-            ex, ey = s[:, 2] - ax, s[:, 3] - ay
-            len_sq = ex * ex + ey * ey
-            wx, wy = px[:, None] - ax, py[:, None] - ay  # (P, S)
-            u = clamp((wx * ex + wy * ey) / np.where(len_sq > 0.0, len_sq, 1.0), 0.0, 1.0)
-            d = np.hypot(wx - u * ex, wy - u * ey).min(axis=1)
-            np.minimum(out, d, out=out)
+            np.minimum(out, points_segment_distances(px, py, seg[near]).min(axis=1), out=out)
         for edges, (bx0, by0, bx1, by1) in self._rings:  # inside a machine: 0 (even-odd crossings)
             if bx0 > hi_x or bx1 < lo_x or by0 > hi_y or by1 < lo_y:
                 continue

@@ -73,8 +73,9 @@ class RouteConfig:
     detour_valid_s: float = 3.0  # [s] validity of a detour subgoal
     detour_speed_frac: float = 0.6  # advised speed of a detour, fraction of top speed
     goal_slack_m: float = 0.5  # [m] no stall guard this close to the goal
-    # a robot that has gained less than min_progress_m for this long, advised or not, gets a route
-    # clear of where known vehicles patrol, where there is one (it may be waiting for one in its aisle)
+    # a robot that has gained less than min_progress_m for this long, advised or not (it may be
+    # waiting for a vehicle patrolling its aisle), gets a route clear of where known vehicles patrol
+    # and park, where there is one no longer than it could have driven while it waited
     traffic_s: float = 15.0
 
 
@@ -247,7 +248,7 @@ class RouteManager:
 
     def _in_traffic(self, track: _Track, r: RobotSituation, t_s: float) -> bool:
         """No progress along the route for ``traffic_s``, advised or not (and not near the goal);
-        the clock starts again after each such re-plan."""
+        the clock starts again after each such look for a way round, taken or not."""
         if self.patrols is None or math.dist((r.x, r.y), r.goal) < self.config.goal_slack_m:
             return False
         if track.s_m > track.best_s + self.config.min_progress_m or track.best_t == -math.inf:
