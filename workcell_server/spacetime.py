@@ -2,9 +2,11 @@
 
 A path-velocity search in the manner of sampling MPC, vectorized over candidates x horizon steps
 x vehicles. Every candidate keeps to the robot's route (the workcell's, or the straight line to
-the goal) with a lateral offset (pull aside, keep to one side of the aisle) and a speed fraction
-(go on, slow down, wait); it is rolled out over ``horizon_s`` with the robot's acceleration limit
-and the offset reached smoothly, and checked against every other agent's predicted future (a
+the goal) with a lateral offset (pull aside, keep to one side of the aisle) and a speed profile
+(go on, slow down, wait; or pull over to the offset and wait there); it is rolled out over
+``horizon_s`` with the robot's acceleration limit along its offset's way (the offset reached
+smoothly, corners of the route rounded as a path at that offset goes round them, the robot's
+own speed throughout), and checked against every other agent's predicted future (a
 known route followed along it, corners and patrol reversals included; a track at constant
 velocity) with the true radii plus a clearance margin, and against the walls and machines. The
 cost is the progress lost, the offset and the speed change, and a penalty that is larger the
@@ -12,7 +14,8 @@ sooner a candidate touches something. When the nominal candidate (on the route, 
 clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
 its path with its speed as the advised speed. Where every candidate comes inside the margin, an
 escape search off the route (``workcell_server.escape``: a time-expanded grid flood, into a side
-aisle or back into a bay) gives the way when it finds one clear of everyone.
+aisle or back into a bay) gives the way when it finds one clear of everyone; the next rounds
+keep that way while it stays clear and the robot is on it.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
@@ -48,6 +51,12 @@ from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
 from workcell_server.vo import time_to_contact
 
 NEVER_S = math.inf
+WAY_SAMPLES = 64  # points a candidate's way is sampled at (about 0.1 m apart at 0.5 m/s over 6 s)
+WAY_SLACK = 2.5  # the ways run on this many lateral offsets beyond the farthest a robot drives (corners)
+KEEP_ON_WAY_M = 0.3  # [m] a robot this close to where its escape way wants it now is still on it
+KEEP_MOVING_MPS = 0.1  # [m/s] ... unless, faster than this, it drives away from where the way goes in the next second
+START_BLEND_M = 1.0  # [m] over this much driving a way moves from the robot onto its offset line
+MIN_MITRE = 0.03  # 1 + cos of a corner's turn below which it is taken for a U-turn (no meeting point)
 
 
 class SpacetimeConfig(BaseModel):
@@ -59,6 +68,7 @@ class SpacetimeConfig(BaseModel):
     step_s: float = Field(0.2, gt=0.0)  # [s] roll-out step
     offsets_m: tuple[float, ...] = (-1.2, -0.8, -0.5, -0.25, 0.0, 0.25, 0.5, 0.8, 1.2)  # [m] lateral, + = left
     speed_fracs: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # of the top speed
+    pull_over: bool = True  # for each offset also: drive there at the top speed fraction, then stop and wait
     margin_m: float = Field(0.25, ge=0.0)  # [m] kept between boundaries, robot and vehicle
     wall_margin_m: float = Field(0.05, ge=0.0)  # [m] kept from walls and machines
     lateral_slope: float = Field(1.2, gt=0.0)  # lateral offset change per metre of progress (about 50 deg)
@@ -125,9 +135,11 @@ class SpacetimePlanner:
         self.known = known_routes or {}
         self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
+        self._profiles = len(self.st.speed_fracs) + int(self.st.pull_over)  # speed profiles per offset
         self._nominal = self._nominal_of(self.st)
         self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
+        self._ways_kept: dict[str, tuple[float, np.ndarray] | None] = {}  # robot id -> (t0, (N+1, 2) from t0) of the last escape
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
         """One planning round; one Decision per robot, in input order."""
@@ -211,7 +223,7 @@ class SpacetimePlanner:
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         # the nominal candidate alone first (the same numbers as its row among all of them): when
         # it is clear, as on most ticks, the robot is left to its route without the full search
-        o, f = divmod(self._nominal, len(self.st.speed_fracs))
+        o, f = divmod(self._nominal, self._profiles)
         nx, ny, _ = self._rollout(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
         n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0, risk=False)
         if n_contact[0] == NEVER_S:
@@ -225,22 +237,52 @@ class SpacetimePlanner:
                           meets_robot=who in pred.ids[pred.n_movers:])  # the robots are the rows after the movers
         best = int(np.argmin(cost))
         bx, by = px[best], py[best]
-        speed = self.st.speed_fracs[best % len(self.st.speed_fracs)] * robot.max_speed_mps
-        offset = self.st.offsets_m[best // len(self.st.speed_fracs)]
+        o, f = divmod(best, self._profiles)
+        pulling = f == len(self.st.speed_fracs)  # the pull-over profile (see _rollout)
+        speed = (max(self.st.speed_fracs) if pulling else self.st.speed_fracs[f]) * robot.max_speed_mps
+        offset = self.st.offsets_m[o]
         fallback = bool(contact[best] < NEVER_S)
-        way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v) if fallback else None
+        way = None
+        if fallback:  # the escape way of the last round while it is still clear and the robot on it, else a new one
+            way = self._kept_way(robot, pred, near, fut_x, fut_y, sure, x, y, t_eff)
+            if way is None:
+                way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v)
+        self._ways_kept[robot.id] = None if way is None else (t_eff, np.vstack(([[x, y]], way)))
         if way is not None:  # off the route, but clear of everyone
             bx, by, fallback = way[:, 0], way[:, 1], False
             speed = min(float(math.hypot(bx[0] - x, by[0] - y) / self.st.step_s), robot.max_speed_mps)
             self.escapes[robot.id] = self.escapes.get(robot.id, 0) + 1
         elif offset != 0.0:
             self._side[robot.id] = math.copysign(1.0, offset)
-        sub = self._subgoal(bx, by, path, x, y)
+        sub = (float(bx[-1]), float(by[-1])) if pulling and way is None else self._subgoal(bx, by, path, x, y)
         plan = self._plan(bx, by, x, y, t_eff) if self.st.send_plan else None
         return Decision(triggered=True, target_id=who, v_mps=speed, omega_radps=0.0,
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=speed,
                         valid_until_s=t_eff + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
+
+    def _kept_way(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
+                  sure: np.ndarray, x: float, y: float, t_eff: float) -> np.ndarray | None:
+        """The last round's escape way (N, 2) from ``t_eff`` on (its end held), if the robot is on it
+        (within KEEP_ON_WAY_M of where it should be now, and not driving away from where the way
+        goes next) and it still keeps every margin; else None.
+        (The search from a slightly different start can fail where the way it found still holds, and
+        a robot sent another way each round follows none.)"""
+        kept = self._ways_kept.get(robot.id)
+        if kept is None:
+            return None
+        t0, pts = kept
+        t = np.concatenate(([t0], t0 + self._t))
+        wx, wy = np.interp(t_eff + self._t, t, pts[:, 0]), np.interp(t_eff + self._t, t, pts[:, 1])
+        now = (float(np.interp(t_eff, t, pts[:, 0])), float(np.interp(t_eff, t, pts[:, 1])))
+        if math.hypot(now[0] - x, now[1] - y) > KEEP_ON_WAY_M:
+            return None
+        ahead = np.interp(t_eff + 1.0, t, pts[:, 0]) - now[0], np.interp(t_eff + 1.0, t, pts[:, 1]) - now[1]
+        if robot.v > KEEP_MOVING_MPS and ahead[0] * math.cos(robot.theta) + ahead[1] * math.sin(robot.theta) < 0.0:
+            return None  # it asks a robot under way to go back: a unicycle cannot, so look again
+        first, _, _, _, _ = self._contacts(wx[None], wy[None], pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
+                                           risk=False)
+        return np.stack([wx, wy], -1) if first[0] == NEVER_S else None
 
     def _escape(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
                 sure: np.ndarray, x: float, y: float, v: float) -> np.ndarray | None:
@@ -289,15 +331,19 @@ class SpacetimePlanner:
         """Candidate row of the nominal plan: on the route (offset 0) at the top speed fraction."""
         o = st.offsets_m.index(0.0) if 0.0 in st.offsets_m else 0
         f = st.speed_fracs.index(max(st.speed_fracs))
-        return o * len(st.speed_fracs) + f
+        return o * (len(st.speed_fracs) + int(st.pull_over)) + f
 
     def _rollout(self, path: _Path, s0: float, robot: RobotView, x: float, y: float, v: float,
                  offsets: Sequence[float] | None = None, fracs: Sequence[float] | None = None
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Candidate positions (K, N), K = offsets x speeds (offset-major; by default the
-        configured ones), and each one's arc length along the route at the horizon (K,), from arc
-        length ``s0``."""
+        """Candidate positions (K, N), K = offsets x speed profiles (offset-major; by default the
+        configured ones: each speed fraction, then, with ``pull_over``, the top one up to where
+        the offset is reached and a stop there), and each one's arc length along the route at the
+        horizon (K,), from arc length ``s0``. Each candidate drives its offset's way (``_ways``)
+        at its speed profile: its position at a time is where the way's length equals the
+        distance driven by then."""
         st, t = self.st, self._t
+        pull = st.pull_over and fracs is None
         offsets = st.offsets_m if offsets is None else offsets
         fracs = st.speed_fracs if fracs is None else fracs
         p0, n0 = path.at(np.array(s0))
@@ -306,23 +352,74 @@ class SpacetimePlanner:
         a = robot.max_accel_mps2 or math.inf
         speeds = vt[:, None] + (v - vt[:, None]) * clamp(1.0 - a * t[None, :] / np.maximum(
             np.abs(v - vt[:, None]), 1e-9), 0.0, 1.0)  # (F, N) accel-limited
-        ds = speeds * st.step_s  # (F, N) [m] distance driven per step
-        # the lateral offset moves towards its target at up to atan(lateral_slope) from the route
-        # and the rest of the step is forward progress, so no candidate outruns the robot; a
-        # unicycle cannot step sideways, so a waiting candidate stays where it is
-        # (closed form: the lateral distance covered after driving D is min(|offset - e0|, D sin),
-        # and the driving spent on it lost (1 - cos) / sin of forward progress per metre)
+        driven = np.cumsum(speeds * st.step_s, axis=1)  # (F, N) [m] distance driven by each step
+        # the grid of every way is the same whatever the offsets asked for, so the nominal
+        # candidate alone has the numbers of its row among all of them
+        reach = max(robot.max_speed_mps, v) * st.horizon_s + WAY_SLACK * max(max(map(abs, st.offsets_m)), abs(e0))
+        wx, wy, wu, length = self._ways(path, s0, e0, np.array(offsets, dtype=np.float64), reach,
+                                        (x - float(p0[0] + e0 * n0[0]), y - float(p0[1] + e0 * n0[1])))
+        profiles = len(fracs) + int(pull)
+        px = np.empty((len(offsets), profiles, len(t)))
+        py, s_end = np.empty_like(px), np.empty((len(offsets), profiles))
+        if pull:  # the lateral way to go takes this much driving at the steepest, or the braking does
+            slope = st.lateral_slope
+            reach_at = np.abs(np.array(offsets) - e0) * math.hypot(1.0, slope) / slope
+            brake = v * v / (2.0 * a) if math.isfinite(a) else 0.0
+            top = driven[int(np.argmax(fracs))]
+        for o in range(len(offsets)):
+            d = driven if not pull else np.vstack((driven, np.minimum(top, max(reach_at[o], brake))))
+            d = np.minimum(d, length[o, -1])  # a way that ends (the route's end) holds there
+            px[o], py[o] = np.interp(d, length[o], wx[o]), np.interp(d, length[o], wy[o])
+            s_end[o] = np.interp(d[:, -1], length[o], wu[o])
+        return px.reshape(-1, len(t)), py.reshape(-1, len(t)), np.minimum(s_end, path.cum[-1]).reshape(-1)
+
+    def _ways(self, path: _Path, s0: float, e0: float, offsets: np.ndarray, reach_m: float,
+              start_error: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The way a candidate of each offset drives, sampled at WAY_SAMPLES points (O, J): x, y,
+        the route's arc length there, and the way's own length from its start.
+
+        The lateral offset moves from ``e0`` towards its target at up to atan(lateral_slope) from
+        the route, the rest of the driving being forward progress (closed form: after driving ell
+        the lateral distance covered is min(|offset - e0|, ell sin), and the driving spent on it
+        lost (1 - cos) / sin of forward progress per metre). At a corner of the route a way keeps
+        its offset as a real path does: on the inside it turns where the two offset lines meet
+        (it does not run on past them and come back), on the outside it cuts straight across
+        from one offset line to the next (so no candidate jumps round a corner in one step: the
+        way's length is what the robot must drive). Where the robot is not at its offset's point
+        (beside a corner, past the route's end) the ways start at the robot all the same:
+        ``start_error`` [m], the robot less that point, fades out over the first START_BLEND_M."""
+        st = self.st
         slope = st.lateral_slope
         sin_max, cos_max = slope / math.hypot(1.0, slope), 1.0 / math.hypot(1.0, slope)
-        gap = np.array(offsets)[:, None, None] - e0  # (O, 1, 1) [m] lateral way to go
-        driven = np.cumsum(ds, axis=1)[None, :, :]  # (1, F, N) [m]
-        lateral = np.minimum(np.abs(gap), sin_max * driven)  # (O, F, N)
+        ell = np.linspace(0.0, reach_m, WAY_SAMPLES)[None, :]  # (1, J) [m] driven, as if the route were straight
+        gap = offsets[:, None] - e0  # (O, 1) [m] lateral way to go
+        lateral = np.minimum(np.abs(gap), sin_max * ell)  # (O, J)
         e = e0 + np.sign(gap) * lateral
-        s = s0 + driven - lateral * (1.0 - cos_max) / sin_max
-        pts, nrm = path.at(s)  # (O, F, N, 2)
-        pos = (pts + e[..., None] * nrm).reshape(-1, len(t), 2)
-        s_end = np.minimum(s[:, :, -1], path.cum[-1]).reshape(-1)
-        return pos[..., 0], pos[..., 1], s_end
+        u = s0 + ell - lateral * (1.0 - cos_max) / sin_max
+        pts, nrm = path.at(u)  # (O, J, 2)
+        xy = pts + e[..., None] * nrm
+        u = np.minimum(u, path.cum[-1])
+        lo, hi = float(u.min()), float(u.max())
+        for j in range(1, len(path.pts) - 1):  # the inside of each corner the ways pass
+            d1, d2 = path.dirs[j - 1], path.dirs[j]
+            cos_turn = float(d1 @ d2)
+            cross = float(d1[0] * d2[1] - d1[1] * d2[0])  # > 0: a left turn, its inside on the left
+            if abs(cross) < 1e-9 or 1.0 + cos_turn < MIN_MITRE:  # straight on, or nearly a U-turn
+                continue
+            half = math.tan(0.5 * math.acos(max(-1.0, min(1.0, cos_turn))))  # trim per metre of offset
+            uj, trim = float(path.cum[j]), half * float(np.abs(e).max())
+            if uj + trim < lo or uj - trim > hi:
+                continue
+            inside = (e * cross > 0.0) & (np.abs(u - uj) < np.abs(e) * half)
+            if inside.any():
+                n1, n2 = np.array([-d1[1], d1[0]]), np.array([-d2[1], d2[0]])
+                mitre = (n1 + n2) / (1.0 + cos_turn)  # the meeting point of the offset lines, per metre
+                xy[inside] = path.pts[j] + e[inside][:, None] * mitre
+        fade = np.maximum(1.0 - ell[0] / START_BLEND_M, 0.0)[None, :, None]  # (1, J, 1)
+        xy = xy + fade * np.array(start_error)
+        step = np.hypot(*np.diff(xy, axis=1).transpose(2, 0, 1))  # (O, J-1)
+        length = np.concatenate((np.zeros((len(offsets), 1)), np.cumsum(step, axis=1)), axis=1)
+        return xy[..., 0], xy[..., 1], u, length
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
@@ -400,10 +497,10 @@ class SpacetimePlanner:
         candidate keeps the margin, one that still misses wins), plus the time-weighted depth and
         the end state's risk."""
         st = self.st
-        n_f = len(st.speed_fracs)
         lost = path.cum[-1] - s_end  # [m] route left at the horizon
-        offsets = np.repeat(np.array(st.offsets_m), n_f)
-        frac = np.tile(np.array(st.speed_fracs), len(st.offsets_m))
+        offsets = np.repeat(np.array(st.offsets_m), self._profiles)
+        fracs = st.speed_fracs + ((max(st.speed_fracs),) if st.pull_over else ())  # a pull-over sets off at the top
+        frac = np.tile(np.array(fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
         w_left = st.w_left_robot if meets_robot else st.w_left

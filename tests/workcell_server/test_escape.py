@@ -59,6 +59,34 @@ def test_without_the_escape_the_same_robot_is_caught_in_the_aisle() -> None:
     assert d.triggered and d.fallback and not p.escapes  # every sampled way meets the cart
 
 
+def test_the_way_found_is_kept_while_it_holds_and_the_robot_is_on_it(monkeypatch) -> None:
+    p = planner()
+    cart = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    (d,) = p.decide([robot()], [cart], 0.0)
+    assert p.escapes == {"amr1": 1}
+    first = np.array(d.plan.xy)  # from t = 0 in 0.2 s steps
+    searches = []
+    plan = EscapeSearch.plan
+    monkeypatch.setattr(EscapeSearch, "plan", lambda self, *a: searches.append(1) or plan(self, *a))
+
+    def at(t: float, dx: float = 0.0, theta: float = 0.0) -> RobotView:  # where the way wanted the robot at t (+ dx)
+        x, y = first[round(t / 0.2)]
+        return RobotView(id="amr1", t_s=t, x=float(x) + dx, y=float(y), theta=theta, v=0.4, omega=0.0, goal=GOAL,
+                         max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+
+    later = MoverView(id="cart", t_s=0.4, x=-2.0 + 0.8 * 0.4, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    (d2,) = p.decide([at(0.4)], [later], 0.4)
+    assert not searches and p.escapes == {"amr1": 2} and not d2.fallback  # the same way, not a new search
+    assert np.allclose(np.array(d2.plan.xy)[1:-2], first[3:])  # ... from where it has got to by now
+    cart3 = MoverView(id="cart", t_s=0.6, x=-2.0 + 0.8 * 0.6, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    (d3,) = p.decide([at(0.6, dx=-0.4)], [cart3], 0.6)
+    assert d3.triggered and searches  # off the way by 0.4 m: it is searched afresh
+    p._ways_kept["amr1"] = (0.0, np.array(first))  # the first way again, for a robot on it ...
+    searches.clear()
+    p.decide([at(0.4, theta=math.pi)], [later], 0.4)
+    assert searches  # ... but driving away from where it goes (a unicycle cannot go back at once)
+
+
 def search() -> EscapeSearch:
     return EscapeSearch(AISLE.obstacles, (-4.5, -1.0, 12.5, 2.7), radius_m=0.25)
 

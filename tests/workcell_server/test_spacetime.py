@@ -68,11 +68,51 @@ def test_keeps_to_one_side_for_a_head_on_vehicle_and_sticks_to_it() -> None:
 def test_a_waiting_candidate_does_not_move_sideways() -> None:
     p = planner()
     px, py, _ = p._rollout(*p._route(robot(v=0.0), 0.0, 0.0), robot(v=0.0), 0.0, 0.0, 0.0)
-    n_f = len(p.st.speed_fracs)
-    wait = [k for k in range(px.shape[0]) if p.st.speed_fracs[k % n_f] == 0.0]
+    wait = [k for k in range(px.shape[0]) if fraction(p, k) == 0.0]
     assert np.allclose(px[wait], 0.0) and np.allclose(py[wait], 0.0)
-    go_left = p.st.offsets_m.index(max(p.st.offsets_m)) * n_f  # full speed, full left offset
+    go_left = p.st.offsets_m.index(max(p.st.offsets_m)) * p._profiles  # full speed, full left offset
     assert np.all(np.abs(np.diff(py[go_left])) <= p.st.lateral_slope * np.abs(np.diff(px[go_left])) + 1e-9)
+
+
+def fraction(p: SpacetimePlanner, k: int) -> float | None:
+    """The speed fraction of candidate row ``k`` (None: the pull-over profile)."""
+    f = k % p._profiles
+    return p.st.speed_fracs[f] if f < len(p.st.speed_fracs) else None
+
+
+def test_a_pull_over_candidate_reaches_its_offset_and_waits_there() -> None:
+    p = planner()
+    px, py, _ = p._rollout(*p._route(robot(v=0.0), 0.0, 0.0), robot(v=0.0), 0.0, 0.0, 0.0)
+    for o, offset in enumerate(p.st.offsets_m):
+        k = o * p._profiles + len(p.st.speed_fracs)  # the row after the fractions
+        assert fraction(p, k) is None
+        assert np.isclose(py[k, -4:], offset, atol=0.02).all()  # there (to the way's sampling), and waiting
+        assert np.allclose(np.diff(px[k, -4:]), 0.0)
+        assert px[k, -1] <= abs(offset) / p.st.lateral_slope + 0.02  # no farther on than pulling over takes
+
+
+@pytest.mark.parametrize("offset", [0.8, -0.8])  # the inside of the left turn, then the outside
+def test_candidates_round_a_corner_keep_their_offset_and_the_robots_speed(offset: float) -> None:
+    from workcell_server.spacetime import _Path
+
+    p = planner()
+    path = _Path.of(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 4.0]]))  # east, then a left turn north
+    fast = RobotView(id="amr1", t_s=0.0, x=0.5, y=offset, theta=0.0, v=0.4, omega=0.0, goal=(2.0, 4.0),
+                     max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=None, radius_m=0.25)
+    px, py, s_end = p._rollout(path, 0.5, fast, 0.5, offset, 0.4, (offset,), (1.0,))
+    xy = np.concatenate(([[0.5, offset]], np.stack([px[0], py[0]], -1)))
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    # no jump round the corner: the robot's own speed throughout (a step across the corner is a chord)
+    assert step.max() <= 0.4 * p.st.step_s + 1e-9 and np.isclose(np.median(step), 0.4 * p.st.step_s)
+    # ... on the offset lines: y = offset along the first leg, x = 2 - offset along the second
+    # (the inside turns where the two lines meet; the outside cuts straight across from the end of
+    # the one, (2, offset), to the start of the other, (2 - offset, 0))
+    on_line = np.isclose(xy[:, 1], offset) | np.isclose(xy[:, 0], 2.0 - offset)
+    across = np.isclose(xy[:, 0] - xy[:, 1], 2.0 - offset, atol=0.05) & (xy[:, 0] >= 2.0 - 1e-9)  # to the sampling
+    assert np.all(on_line | (across if offset < 0.0 else False)) and (offset > 0.0 or across.sum() > 3)
+    # progress along the route is the way driven less the corner the inside saves (or plus the outside's)
+    driven = 0.4 * p.st.horizon_s
+    assert (s_end[0] - 0.5 > driven) if offset > 0.0 else (s_end[0] - 0.5 < driven)
 
 
 def p_pred(p: SpacetimePlanner):
@@ -97,8 +137,7 @@ def test_walls_count_as_contacts() -> None:
     px, py, _ = p._rollout(*p._route(robot(), 0.0, 0.0), robot(), 0.0, 0.0, 0.4)
     contact, _, _, _, _ = p._contacts(px, py, p_pred(p), np.array([0]), *p_futures(p, cart), np.zeros(2, bool), 0.25,
                                    0.0, 0.0, p._nominal)
-    n_f = len(p.st.speed_fracs)
-    wide = [k for k in range(px.shape[0]) if abs(p.st.offsets_m[k // n_f]) >= 0.5 and p.st.speed_fracs[k % n_f] > 0]
+    wide = [k for k in range(px.shape[0]) if abs(p.st.offsets_m[k // p._profiles]) >= 0.5 and fraction(p, k) != 0.0]
     assert np.all(np.isfinite(contact[wide]))  # every wide swerve touches a wall
 
 
