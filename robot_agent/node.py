@@ -43,7 +43,7 @@ from protocol.messages import (
     VelocityCommand,
 )
 from robot_agent.collision_monitor import CollisionMonitor, MonitorConfig
-from robot_agent.plan_follow import follow_plan
+from robot_agent.plan_follow import follow_plan, turn_first
 from robot_agent.route_follow import RouteFollower
 
 log = logging.getLogger(__name__)
@@ -443,11 +443,13 @@ class AgentNode:
         route = self._route
         if route is not None and self.config.production and not route.leads_to(goal):
             route = None  # planned to an earlier leg's station
-        cap = None
+        cap, turn = None, None
         if subgoal is not None and subgoal.has_plan:
             assert subgoal.plan_t0 is not None and subgoal.plan_dt is not None
             target, cap = follow_plan(subgoal.plan_t0, subgoal.plan_dt, subgoal.plan_xy, subgoal.plan_v, t,
                                       state.x, state.y, robot.max_speed_mps)
+            factor, turn = turn_first(target, state.x, state.y, state.theta)
+            cap *= factor
         elif subgoal is not None:
             target, cap = (subgoal.x, subgoal.y), subgoal.advised_speed
         elif route is not None and t >= route.valid_from_s:
@@ -456,7 +458,9 @@ class AgentNode:
             target, goal_distance = route.target(state.x, state.y)
             err = wrap_angle(math.atan2(target[1] - state.y, target[0] - state.x) - state.theta)
             # turn towards it before driving off: full speed within ROUTE_TURN_FIRST_RAD / 2, none beyond
+            # ROUTE_TURN_FIRST_RAD (and beyond ROUTE_TURN_FIRST_RAD / 2 the turn is its own, below)
             cap = robot.max_speed_mps * min(1.0, max(0.0, 2.0 - 2.0 * abs(err) / ROUTE_TURN_FIRST_RAD))
+            turn = err if abs(err) > ROUTE_TURN_FIRST_RAD / 2 else None
             self.counters.route_ticks += 1
         else:
             target = goal
@@ -465,6 +469,10 @@ class AgentNode:
             robot.max_speed_mps, robot.max_turn_rate_radps, speed_cap_mps=cap, goal_distance_m=goal_distance,
         )
         v, omega = float(out.v_mps), float(out.omega_radps)
+        # facing away from its plan or route: it turns towards it at once (at FINAL_TURN_GAIN), not as
+        # the sonar avoidance would, which beside a wall may hardly turn at all and so never drive on
+        if turn is not None:
+            omega = max(-robot.max_turn_rate_radps, min(robot.max_turn_rate_radps, FINAL_TURN_GAIN * turn))
         if self.config.production:  # it must come to rest at the station, not pass it at the goal speed
             decel = APPROACH_DECEL_FRAC * (robot.max_accel_mps2 or APPROACH_DECEL_MPS2)
             v = min(v, math.sqrt(2.0 * decel * max(0.0, goal_distance - 0.5 * DOCK_FRACTION * self.config.goal_tolerance_m)))

@@ -7,9 +7,12 @@ its own time ``t``: it steers at the plan's point ``lookahead_s`` later (at leas
 ``t`` corrected by how far the robot is ahead of or behind the plan's point for ``t`` (a robot
 that is behind speeds up to catch up, one that is ahead slows down), never above the top speed.
 A packet that is late changes nothing: its plan is looked up at the robot's time, not at the
-time it arrived. Pure numpy, no bus.
+time it arrived. A robot that faces away from the point it steers at turns towards it first
+(``turn_first``): a plan that goes back the way the robot came (an escape into a bay behind it) is
+not driven as a wide loop at speed through what the plan keeps clear of. Pure numpy, no bus.
 
     target, cap = follow_plan(plan_t0, plan_dt, xy, v, t=12.3, x=3.0, y=1.0, max_speed_mps=0.5)
+    factor, turn = turn_first(target, x=3.0, y=1.0, theta=1.57)  # cap * factor; turn in place by turn
 """
 
 from __future__ import annotations
@@ -19,11 +22,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from cell.geometry import wrap_angle
 from cell.polyline import cumulative_length, point_at, project
 
 LOOKAHEAD_S = 0.8  # [s] the point steered at is this much later along the plan
 MIN_LOOKAHEAD_M = 0.4  # [m] ... and at least this far away along it
 CATCH_UP_PER_S = 0.8  # [1/s] speed correction per metre ahead of / behind the plan's point
+TURN_FIRST_RAD = math.radians(90.0)  # [rad] heading error to the point steered at beyond which it turns in place
 
 
 def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequence[float], t: float, x: float,
@@ -54,3 +59,15 @@ def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequ
     if s_plan >= total - 1e-9 and v_plan <= 1e-9:
         cap = min(cap, catch_up_per_s * math.hypot(pts[-1, 0] - x, pts[-1, 1] - y))  # it ends waiting there
     return (float(target[0]), float(target[1])), float(min(max(cap, 0.0), max_speed_mps))
+
+
+def turn_first(target: Sequence[float], x: float, y: float, theta: float,
+               turn_first_rad: float = TURN_FIRST_RAD) -> tuple[float, float | None]:
+    """How a robot at (x, y) heading ``theta`` [rad] gets onto the point it steers at: the factor
+    on its speed cap (1 within ``turn_first_rad`` / 2 of heading error, down to 0 at
+    ``turn_first_rad``) and, beyond ``turn_first_rad`` / 2, the heading error [rad] to turn by at
+    once (the planner's own turn would wander with the sonar; a round robot turning in place
+    touches nothing it did not already touch), else None."""
+    err = wrap_angle(math.atan2(target[1] - y, target[0] - x) - theta)
+    factor = min(1.0, max(0.0, 2.0 - 2.0 * abs(err) / turn_first_rad))
+    return factor, (err if abs(err) > 0.5 * turn_first_rad else None)

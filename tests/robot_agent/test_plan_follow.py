@@ -10,7 +10,9 @@ from pydantic import ValidationError
 
 from protocol import keys
 from protocol.messages import Subgoal, VelocityCommand
-from robot_agent.plan_follow import CATCH_UP_PER_S, follow_plan
+from robot_agent.direct import DirectOutput, DirectPlanner
+from robot_agent.node import AgentNode
+from robot_agent.plan_follow import CATCH_UP_PER_S, TURN_FIRST_RAD, follow_plan, turn_first
 from tests.robot_agent.test_node import CELL, done, frame, node
 
 STRAIGHT = tuple((0.0, 0.2 * k) for k in range(11))  # 1 m/s along +y for 2 s, points 0.2 s apart
@@ -35,6 +37,34 @@ def test_a_plan_that_waits_stops_the_robot_where_it_says() -> None:
     wait = ((1.0, 1.0),) * 6
     (tx, ty), cap = follow_plan(0.0, 0.2, wait, (0.0,) * 6, t=0.4, x=1.0, y=1.0, max_speed_mps=0.5)
     assert cap == 0.0 and (tx, ty) == (1.0, 1.0)
+
+
+def test_a_robot_facing_away_from_the_plan_turns_before_it_drives() -> None:
+    # the point steered at is straight up +y; facing it, 60 degrees off, across, away
+    assert turn_first((0.0, 1.0), 0.0, 0.0, math.pi / 2) == (1.0, None)
+    factor, turn = turn_first((0.0, 1.0), 0.0, 0.0, math.pi / 2 - math.radians(60))
+    assert factor == pytest.approx(2.0 - 2.0 * math.radians(60) / TURN_FIRST_RAD) and turn == pytest.approx(math.radians(60))
+    assert turn_first((0.0, 1.0), 0.0, 0.0, 0.0) == (0.0, pytest.approx(math.pi / 2))  # turn left, do not drive
+    factor, turn = turn_first((0.0, 1.0), 0.0, 0.0, -math.pi / 2 + 0.1)
+    assert factor == 0.0 and turn == pytest.approx(math.pi - 0.1)  # the short way round: to the left
+
+
+class Straight(DirectPlanner):
+    """A planner that never turns (as the sonar avoidance may not, beside a wall)."""
+
+    def step(self, *args, **kwargs) -> DirectOutput:
+        out = super().step(*args, **kwargs)
+        return DirectOutput(v_mps=out.v_mps, omega_radps=0.0)
+
+
+def test_a_robot_facing_away_from_its_plan_turns_in_place_towards_it() -> None:
+    n = AgentNode(node().config, Straight())
+    n.on_message(keys.robot_key(CELL, "amr1", "subgoal"), plan_subgoal(0.0, valid_until=1.5), 0.0)
+    done(n, 0, {"amr1": 1})
+    # at the plan's start, facing down and to the left (the plan goes up and to the right)
+    out = frame(n, 0, x=3.0, y=0.1, theta=math.radians(-135))
+    cmd = next(m for _, m in out if isinstance(m, VelocityCommand))
+    assert cmd.v == 0.0 and abs(cmd.omega) == pytest.approx(n.config.robot.max_turn_rate_radps)
 
 
 def test_a_late_plan_is_read_at_the_robots_time_not_at_its_arrival() -> None:

@@ -87,3 +87,16 @@ def test_lockstep_waits_for_a_route_the_workcell_announced() -> None:
     assert frame(n, 1) == []  # TickDone 0 says a route is on its way
     out = n.on_message(keys.robot_key(CELL, "amr1", "route"), route(1, t=0.0), 0.0)
     assert any(isinstance(m, VelocityCommand) for _, m in out)
+
+
+def test_a_robot_facing_away_from_its_route_turns_in_place_towards_it() -> None:
+    # the look-ahead is up the first leg (+y); the robot faces down it, and its planner would not
+    # turn (as the sonar avoidance may not, beside a wall): it stands and turns at its top rate
+    from robot_agent.node import AgentNode
+    from tests.robot_agent.test_plan_follow import Straight
+
+    n = AgentNode(node().config, Straight())
+    n.on_message(keys.robot_key(CELL, "amr1", "route"), route(1), 0.0)
+    out = frame(n, 0, workcell=False, x=3.0, y=1.0, theta=-math.pi / 2 + 0.2)
+    cmd = next(m for _, m in out if isinstance(m, VelocityCommand))
+    assert cmd.v == 0.0 and cmd.omega == pytest.approx(n.config.robot.max_turn_rate_radps)  # the short way: left
