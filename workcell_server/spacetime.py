@@ -135,11 +135,12 @@ class SpacetimePlanner:
         self.known = known_routes or {}
         self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
-        self._profiles = len(self.st.speed_fracs) + int(self.st.pull_over)  # speed profiles per offset
+        self._profiles = self._profiles_of(self.st)  # speed profiles per offset
         self._nominal = self._nominal_of(self.st)
         self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
-        self._ways_kept: dict[str, tuple[float, np.ndarray] | None] = {}  # robot id -> (t0, (N+1, 2) from t0) of the last escape
+        # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before
+        self._ways_kept: dict[str, tuple[float, np.ndarray] | None] = {}
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
         """One planning round; one Decision per robot, in input order."""
@@ -228,6 +229,7 @@ class SpacetimePlanner:
         n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0, risk=False)
         if n_contact[0] == NEVER_S:
             self._side.pop(robot.id, None)
+            self._ways_kept.pop(robot.id, None)  # released: a later escape is searched afresh
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
                             subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), nx[0], ny[0]
         px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
@@ -331,7 +333,12 @@ class SpacetimePlanner:
         """Candidate row of the nominal plan: on the route (offset 0) at the top speed fraction."""
         o = st.offsets_m.index(0.0) if 0.0 in st.offsets_m else 0
         f = st.speed_fracs.index(max(st.speed_fracs))
-        return o * (len(st.speed_fracs) + int(st.pull_over)) + f
+        return o * SpacetimePlanner._profiles_of(st) + f
+
+    @staticmethod
+    def _profiles_of(st: SpacetimeConfig) -> int:
+        """Speed profiles per offset: the fractions, and the pull-over one when on."""
+        return len(st.speed_fracs) + int(st.pull_over)
 
     def _rollout(self, path: _Path, s0: float, robot: RobotView, x: float, y: float, v: float,
                  offsets: Sequence[float] | None = None, fracs: Sequence[float] | None = None

@@ -85,6 +85,9 @@ def test_the_way_found_is_kept_while_it_holds_and_the_robot_is_on_it(monkeypatch
     searches.clear()
     p.decide([at(0.4, theta=math.pi)], [later], 0.4)
     assert searches  # ... but driving away from where it goes (a unicycle cannot go back at once)
+    gone = MoverView(id="cart", t_s=0.6, x=11.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)  # far ahead, going away
+    (d4,) = p.decide([at(0.6)], [gone], 0.6)
+    assert not d4.triggered and "amr1" not in p._ways_kept  # released: no old way to come back to later
 
 
 def search() -> EscapeSearch:
