@@ -456,11 +456,10 @@ class AgentNode:
             # the route is advice like a subgoal: tracked crisply at top speed, the sonar avoidance
             # bending it and the braking and goal laws bounding the speed
             target, goal_distance = route.target(state.x, state.y)
-            err = wrap_angle(math.atan2(target[1] - state.y, target[0] - state.x) - state.theta)
             # turn towards it before driving off: full speed within ROUTE_TURN_FIRST_RAD / 2, none beyond
             # ROUTE_TURN_FIRST_RAD (and beyond ROUTE_TURN_FIRST_RAD / 2 the turn is its own, below)
-            cap = robot.max_speed_mps * min(1.0, max(0.0, 2.0 - 2.0 * abs(err) / ROUTE_TURN_FIRST_RAD))
-            turn = err if abs(err) > ROUTE_TURN_FIRST_RAD / 2 else None
+            factor, turn = turn_first(target, state.x, state.y, state.theta, ROUTE_TURN_FIRST_RAD)
+            cap = robot.max_speed_mps * factor
             self.counters.route_ticks += 1
         else:
             target = goal

@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import shapely
@@ -104,6 +105,23 @@ class _Path:
     cum: np.ndarray
     dirs: np.ndarray
 
+    @cached_property
+    def corners(self) -> list[tuple[float, float, float, np.ndarray, np.ndarray]]:
+        """Each turn of the route but a near U-turn: (arc length there, trim per metre of offset
+        tan(turn / 2), cross product of the directions (> 0: a left turn, its inside on the left),
+        the vertex (2,), the offset lines' meeting point per metre of offset (2,))."""
+        out = []
+        for j in range(1, len(self.pts) - 1):
+            d1, d2 = self.dirs[j - 1], self.dirs[j]
+            cos_turn = float(d1 @ d2)
+            cross = float(d1[0] * d2[1] - d1[1] * d2[0])
+            if abs(cross) < 1e-9 or 1.0 + cos_turn < MIN_MITRE:  # straight on, or nearly a U-turn
+                continue
+            half = math.tan(0.5 * math.acos(max(-1.0, min(1.0, cos_turn))))
+            n1, n2 = np.array([-d1[1], d1[0]]), np.array([-d2[1], d2[0]])
+            out.append((float(self.cum[j]), half, cross, self.pts[j], (n1 + n2) / (1.0 + cos_turn)))
+        return out
+
     @classmethod
     def of(cls, pts: np.ndarray) -> _Path:
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
@@ -135,8 +153,10 @@ class SpacetimePlanner:
         self.known = known_routes or {}
         self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
-        self._profiles = self._profiles_of(self.st)  # speed profiles per offset
-        self._nominal = self._nominal_of(self.st)
+        # the speed fraction each profile per offset sets off at: the fractions, then the pull-over's (the top)
+        self._start_fracs = self.st.speed_fracs + ((max(self.st.speed_fracs),) if self.st.pull_over else ())
+        self._profiles = len(self._start_fracs)
+        self._nominal = self._nominal_of(self.st, self._profiles)
         self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
         # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before
@@ -241,7 +261,7 @@ class SpacetimePlanner:
         bx, by = px[best], py[best]
         o, f = divmod(best, self._profiles)
         pulling = f == len(self.st.speed_fracs)  # the pull-over profile (see _rollout)
-        speed = (max(self.st.speed_fracs) if pulling else self.st.speed_fracs[f]) * robot.max_speed_mps
+        speed = self._start_fracs[f] * robot.max_speed_mps
         offset = self.st.offsets_m[o]
         fallback = bool(contact[best] < NEVER_S)
         way = None
@@ -329,16 +349,11 @@ class SpacetimePlanner:
         return others[close.any(axis=1)]
 
     @staticmethod
-    def _nominal_of(st: SpacetimeConfig) -> int:
+    def _nominal_of(st: SpacetimeConfig, profiles: int) -> int:
         """Candidate row of the nominal plan: on the route (offset 0) at the top speed fraction."""
         o = st.offsets_m.index(0.0) if 0.0 in st.offsets_m else 0
         f = st.speed_fracs.index(max(st.speed_fracs))
-        return o * SpacetimePlanner._profiles_of(st) + f
-
-    @staticmethod
-    def _profiles_of(st: SpacetimeConfig) -> int:
-        """Speed profiles per offset: the fractions, and the pull-over one when on."""
-        return len(st.speed_fracs) + int(st.pull_over)
+        return o * profiles + f
 
     def _rollout(self, path: _Path, s0: float, robot: RobotView, x: float, y: float, v: float,
                  offsets: Sequence[float] | None = None, fracs: Sequence[float] | None = None
@@ -407,21 +422,13 @@ class SpacetimePlanner:
         xy = pts + e[..., None] * nrm
         u = np.minimum(u, path.cum[-1])
         lo, hi = float(u.min()), float(u.max())
-        for j in range(1, len(path.pts) - 1):  # the inside of each corner the ways pass
-            d1, d2 = path.dirs[j - 1], path.dirs[j]
-            cos_turn = float(d1 @ d2)
-            cross = float(d1[0] * d2[1] - d1[1] * d2[0])  # > 0: a left turn, its inside on the left
-            if abs(cross) < 1e-9 or 1.0 + cos_turn < MIN_MITRE:  # straight on, or nearly a U-turn
-                continue
-            half = math.tan(0.5 * math.acos(max(-1.0, min(1.0, cos_turn))))  # trim per metre of offset
-            uj, trim = float(path.cum[j]), half * float(np.abs(e).max())
+        for uj, half, cross, vertex, mitre in path.corners:  # the inside of each corner the ways pass
+            trim = half * float(np.abs(e).max())
             if uj + trim < lo or uj - trim > hi:
                 continue
             inside = (e * cross > 0.0) & (np.abs(u - uj) < np.abs(e) * half)
             if inside.any():
-                n1, n2 = np.array([-d1[1], d1[0]]), np.array([-d2[1], d2[0]])
-                mitre = (n1 + n2) / (1.0 + cos_turn)  # the meeting point of the offset lines, per metre
-                xy[inside] = path.pts[j] + e[inside][:, None] * mitre
+                xy[inside] = vertex + e[inside][:, None] * mitre
         fade = np.maximum(1.0 - ell[0] / START_BLEND_M, 0.0)[None, :, None]  # (1, J, 1)
         xy = xy + fade * np.array(start_error)
         step = np.hypot(*np.diff(xy, axis=1).transpose(2, 0, 1))  # (O, J-1)
@@ -506,8 +513,7 @@ class SpacetimePlanner:
         st = self.st
         lost = path.cum[-1] - s_end  # [m] route left at the horizon
         offsets = np.repeat(np.array(st.offsets_m), self._profiles)
-        fracs = st.speed_fracs + ((max(st.speed_fracs),) if st.pull_over else ())  # a pull-over sets off at the top
-        frac = np.tile(np.array(fracs), len(st.offsets_m))
+        frac = np.tile(np.array(self._start_fracs), len(st.offsets_m))
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
         w_left = st.w_left_robot if meets_robot else st.w_left
