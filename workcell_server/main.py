@@ -115,7 +115,10 @@ def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> Workce
                                    dt_s=cell.dt_s if cell is not None else None)
     known = {o.id: o for o in cell.obstacles if o.route_known} if cell and args.workcell_knows == "layout+routes" else {}
     routes = build_routes(args, cell, known)
-    planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known)
+    # a robot at its goal is done, unless it docks there and goes on (production jobs)
+    arrival_m = cell.goal_tolerance_m if cell is not None and not cell.has_jobs else None
+    planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known,
+                                                             arrival_m=arrival_m)
     dispatcher = Dispatcher(cell, travel_s=route_travel(routes)) if cell is not None and cell.has_jobs else None
     return WorkcellNode(node_conf, planner, routes=routes, known_routes=known, dispatcher=dispatcher)
 

@@ -9,8 +9,10 @@ stalled; the workcell re-plans from where the robot is and sends a detour subgoa
 route. One that gains less than that in ``traffic_s``, advised or not (held by the avoidance
 behind a vehicle that patrols its aisle), is re-planned clear of the corridors of the known
 patrols and loops and of the parking places, where there is such a route no longer than the route
-left plus what the robot could have driven while it waited. Pure logic, no bus: the node turns the
-returned records into messages.
+left plus what the robot could have driven while it waited. Routes keep clear of where the known
+one-way vehicles park, by the space-time planner's clearance where there is room. The space-time
+planner re-plans a robot it finds pushed well off its route (``plan``). Pure logic, no bus: the
+node turns the returned records into messages.
 
     routes = RouteManager(layout, RouteConfig())
     plans, detours = routes.update(t_s, robot_views)
@@ -77,6 +79,9 @@ class RouteConfig:
     # waiting for a vehicle patrolling its aisle), gets a route clear of where known vehicles patrol
     # and park, where there is one no longer than it could have driven while it waited
     traffic_s: float = 15.0
+    # [m] kept from a parked vehicle beyond its radius: what the space-time planner keeps from any
+    # vehicle, so no route takes a gap beside one that the planner will not drive (it would wait there)
+    parked_clearance_m: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -163,7 +168,7 @@ class RouteManager:
     def knowing(cls, layout: Layout, known: Sequence[ObstacleSpec], config: RouteConfig | None = None) -> RouteManager:
         """The route guard of a workcell that knows the routes of the ``known`` vehicles: routes
         keep clear of where the one-way ones park, and a route round the patrols of those too."""
-        parked = parking_layout(layout, known)
+        parked = parking_layout(layout, known, (config or RouteConfig()).parked_clearance_m)
         return cls(layout, config, parked=parked, patrols=patrol_layout(parked or layout, known))
 
     def plan(self, robot_id: str, start: tuple[float, float], goal: tuple[float, float], radius_m: float,
@@ -326,14 +331,14 @@ def patrol_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | Non
     return Layout(layout.walls, (*layout.machines, *(c for c in corridors if isinstance(c, Polygon))))
 
 
-def parking_layout(layout: Layout, known: Sequence[ObstacleSpec]) -> Layout | None:
-    """``layout`` plus a block (an octagon of the vehicle's radius) where each vehicle on a known
-    one-way route stops for good; None if there is none."""
+def parking_layout(layout: Layout, known: Sequence[ObstacleSpec], clearance_m: float = 0.0) -> Layout | None:
+    """``layout`` plus a block (an octagon of the vehicle's radius plus ``clearance_m``) where each
+    vehicle on a known one-way route stops for good; None if there is none."""
     spots = []
     for o in known:
         if o.waypoints is None or o.repeat != "once":
             continue
-        spots.append(_octagon(*o.waypoints[-1], o.radius_m))
+        spots.append(_octagon(*o.waypoints[-1], o.radius_m + clearance_m))
     if not spots:
         return None
     return Layout(layout.walls, (*layout.machines, *(Polygon(p) for p in spots)))

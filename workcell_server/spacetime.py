@@ -12,7 +12,9 @@ velocity) with the true radii plus a clearance margin, and against the walls and
 cost is the progress lost, the offset and the speed change, and a penalty that is larger the
 sooner a candidate touches something. When the nominal candidate (on the route, top speed) is
 clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
-its path with its speed as the advised speed. Where every candidate comes inside the margin, an
+its path with its speed as the advised speed. A robot pushed well off its route gets a fresh one
+from where it is, which becomes its route; what a candidate would meet after it has arrived at
+the goal does not count where arriving ends the robot's run (``arrival_m``). Where every candidate comes inside the margin, an
 escape search off the route (``workcell_server.escape``: a time-expanded grid flood, into a side
 aisle or back into a bay) gives the way when it finds one clear of everyone; the next rounds
 keep that way while it stays clear and the robot is on it.
@@ -144,13 +146,20 @@ class SpacetimePlanner:
     """The space-time decision rule with the interface of ``WorkcellPlanner`` (see the module)."""
 
     def __init__(self, config: WorkcellConfig, dt_s: float, st: SpacetimeConfig | None = None,
-                 routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None) -> None:
+                 routes: RouteManager | None = None, known_routes: dict[str, ObstacleSpec] | None = None,
+                 arrival_m: float | None = None) -> None:
         if not dt_s > 0.0:
             raise ValueError(f"dt_s must be > 0, got {dt_s}")
+        if arrival_m is not None and not arrival_m > 0.0:
+            raise ValueError(f"arrival_m must be > 0 or None, got {arrival_m}")
         self.config, self.dt_s = config, float(dt_s)
         self.st = st or SpacetimeConfig()
         self.routes = routes
         self.known = known_routes or {}
+        # a robot this close to its goal has arrived and is off the floor (the world stops it and
+        # nothing can hit it there), so what a candidate would meet after that does not count;
+        # None where arriving is not the end (production: a robot docks at a station and goes on)
+        self.arrival_m = arrival_m
         self._t = self.st.step_s * np.arange(1, round(self.st.horizon_s / self.st.step_s) + 1)  # (N,) [s]
         self._side: dict[str, float] = {}  # robot id -> sign of the offset it was last advised
         # the speed fraction each profile per offset sets off at: the fractions, then the pull-over's (the top)
@@ -223,11 +232,17 @@ class SpacetimePlanner:
         near, _ = path.at(np.array(s0))
         if self.routes is not None and math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
             try:
-                fresh = _Path.of(self.routes.route_from((x, y), robot.goal, robot.radius_m).waypoints)
-                if len(fresh.pts) >= 2:
-                    return fresh, project(fresh.pts, fresh.cum, (x, y))
+                planned = self.routes.route_from((x, y), robot.goal, robot.radius_m)
             except NoRouteError:
-                pass
+                return path, s0
+            fresh = _Path.of(planned.waypoints)
+            if len(fresh.pts) >= 2:
+                # it becomes the robot's route (sent to it with the next routes): left to its route,
+                # the robot must follow the one its candidates were checked along, not the old one
+                # it was pushed off (which may go back another way, round the other side of a machine)
+                self.routes.plan(robot.id, (x, y), robot.goal, robot.radius_m, robot.t_s, reason="replan",
+                                 route=planned)
+                return fresh, project(fresh.pts, fresh.cum, (x, y))
         return path, s0
 
     def _one(self, k: int, robot: RobotView, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
@@ -246,7 +261,8 @@ class SpacetimePlanner:
         # it is clear, as on most ticks, the robot is left to its route without the full search
         o, f = divmod(self._nominal, self._profiles)
         nx, ny, _ = self._rollout(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
-        n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0, risk=False)
+        n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
+                                               risk=False, done=self._arrived(nx, ny, robot))
         if n_contact[0] == NEVER_S:
             self._side.pop(robot.id, None)
             self._ways_kept.pop(robot.id, None)  # released: a later escape is searched afresh
@@ -254,7 +270,7 @@ class SpacetimePlanner:
                             subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), nx[0], ny[0]
         px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
-                                                          x, y, self._nominal)
+                                                          x, y, self._nominal, done=self._arrived(px, py, robot))
         cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
                           meets_robot=who in pred.ids[pred.n_movers:])  # the robots are the rows after the movers
         best = int(np.argmin(cost))
@@ -437,13 +453,14 @@ class SpacetimePlanner:
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
-                  x0: float, y0: float, nominal: int, risk: bool = True
+                  x0: float, y0: float, nominal: int, risk: bool = True, done: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first time [s] it comes inside the margins (inf: never), the first
         time it touches with the true radii (a real contact), the time-weighted penetration
         [m s] and the end-state risk in [0, 1] (see ``_terminal``; zeros unless ``risk``); and who
         the candidate of row ``nominal`` meets first. ``sure`` (A,): the agents whose futures are
-        known (a route or a plan), the others' margins grow with time."""
+        known (a route or a plan), the others' margins grow with time. ``done`` (K, N): the steps
+        after the candidate has arrived (``_arrived``), at which nothing counts."""
         st, t = self.st, self._t
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration of the margins at each step
         hard = np.zeros(px.shape)  # (K, N) [m] ... of the true radii (a real touch)
@@ -471,6 +488,8 @@ class SpacetimePlanner:
             hard = np.maximum(hard, np.maximum(radius_m - clear, 0.0))
             if who is None and (wall_pen[nominal] > 0.0).any():
                 who = "wall"
+        if done is not None:
+            pen[done], hard[done] = 0.0, 0.0
         # a contact is the end of the run: the candidate stays in it for the rest of the horizon
         # (and a wall is a line, so a candidate through it must not look free beyond it)
         pen = np.maximum.accumulate(pen, axis=1)
@@ -480,7 +499,17 @@ class SpacetimePlanner:
         end_risk = np.zeros(px.shape[0])
         if risk and others.size and st.terminal_s > 0.0:
             end_risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
+            if done is not None:
+                end_risk[done[:, -1]] = 0.0
         return first, first_hard, depth, end_risk, who
+
+    def _arrived(self, px: np.ndarray, py: np.ndarray, robot: RobotView) -> np.ndarray | None:
+        """(K, N) whether each candidate has reached the goal by each step (None: arriving is not
+        the end, see ``arrival_m``)."""
+        if self.arrival_m is None:
+            return None
+        at = np.hypot(px - robot.goal[0], py - robot.goal[1]) <= self.arrival_m
+        return np.logical_or.accumulate(at, axis=1)
 
     def _margins(self, pred: Prediction, agents: np.ndarray, sure: np.ndarray, t: np.ndarray) -> np.ndarray:
         """(len(agents), len(t)) [m] the clearance kept from each agent at times ``t``: the margin,

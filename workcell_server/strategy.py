@@ -20,7 +20,7 @@ class StrategyPlanner:
 
     def __init__(self, config, strategy: str = DEFAULT_STRATEGY, vo_config: VOConfig | None = None,
                  routes: RouteManager | None = None, known_routes: dict | None = None,
-                 spacetime: SpacetimeConfig | None = None) -> None:
+                 spacetime: SpacetimeConfig | None = None, arrival_m: float | None = None) -> None:
         if strategy not in STRATEGIES:
             raise ValueError(f"strategy {strategy!r}: expected one of {', '.join(STRATEGIES)}")
         self.config = config
@@ -28,6 +28,7 @@ class StrategyPlanner:
         self.vo_config = vo_config or VOConfig()
         self.routes, self.known_routes = routes, known_routes or {}
         self.spacetime = spacetime or SpacetimeConfig()
+        self.arrival_m = arrival_m  # the space-time planner's (see SpacetimePlanner)
         self._planners: dict[float, WorkcellPlanner | VOPlanner | SpacetimePlanner] = {}
 
     @property
@@ -49,6 +50,7 @@ class StrategyPlanner:
             elif self.strategy == "vo":
                 planner = VOPlanner(self.config, dt_s, self.vo_config)
             else:
-                planner = SpacetimePlanner(self.config, dt_s, self.spacetime, self.routes, self.known_routes)
+                planner = SpacetimePlanner(self.config, dt_s, self.spacetime, self.routes, self.known_routes,
+                                           self.arrival_m)
             self._planners[dt_s] = planner
         return planner.decide(robots, movers, t_effect_s)

@@ -81,6 +81,19 @@ def test_station_inside_the_margin_is_reached_by_a_connector() -> None:
     assert _clearance(layout, route.waypoints) == pytest.approx(0.4)
 
 
+def test_a_gap_that_keeps_half_the_margin_beats_a_nearer_one_that_keeps_none() -> None:
+    room = [*_box(-5, -5, 5, 5), (-5.0, -5.0)]
+    # a 0.7 m gap on the straight line (the robot fits with margin 0) and a 0.9 m one 1.45 m up
+    # (it fits with half the margin, 0.1 m, not the whole)
+    divider = [[(0.0, -5.0), (0.0, -0.35)], [(0.0, 0.35), (0.0, 1.0)], [(0.0, 1.9), (0.0, 5.0)]]
+    layout = Layout.from_geometry(walls=[room, *divider])
+    route = plan_route(layout, (-3.0, 0.0), (3.0, 0.0), RADIUS_M, MARGIN_M)
+    assert route.margin_m == pytest.approx(MARGIN_M / 2) and route.length_m > 6.0
+    crossing = LineString(route.waypoints).intersection(LineString([(0.0, -5.0), (0.0, 5.0)]))
+    assert 1.0 < crossing.y < 1.9  # through the wider gap
+    assert _clearance(layout, route.waypoints) >= RADIUS_M + MARGIN_M / 2 - 1e-9
+
+
 def test_narrow_gap_falls_back_to_margin_zero() -> None:
     room = [*_box(-5, -5, 5, 5), (-5.0, -5.0)]
     divider = [[(0.0, -5.0), (0.0, -0.4)], [(0.0, 0.4), (0.0, 5.0)]]  # a 0.8 m gap at y = 0

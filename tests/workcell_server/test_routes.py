@@ -139,6 +139,22 @@ def test_routes_keep_clear_of_where_one_way_vehicles_end_up_parked_where_they_ca
     assert parking_layout(open_floor, [patrol]) is None
 
 
+def test_a_route_keeps_the_space_time_planners_clearance_from_a_parked_vehicle() -> None:
+    from shapely.geometry import LineString, Point
+
+    from cell.scenario import ObstacleSpec
+
+    # a 2 m aisle; a cart parks 0.4 m below its middle: the gap below it is too narrow for the robot,
+    # the one above fits it with the planner's 0.25 m from the cart (and half the route margin)
+    aisle = Layout.from_geometry(walls=[[(-1.0, -1.0), (11.0, -1.0), (11.0, 1.0), (-1.0, 1.0), (-1.0, -1.0)]])
+    cart = ObstacleSpec(id="cart", radius_m=0.35, speed_mps=0.6, waypoints=((9.0, 3.0), (5.0, -0.4)), route_known=True)
+    clear = 0.35 + 0.25 + RouteConfig().parked_clearance_m  # both radii and the clearance
+    for config, keeps in ((RouteConfig(), True), (RouteConfig(parked_clearance_m=0.0), False)):
+        route = RouteManager.knowing(aisle, [cart], config).route_from((0.0, 0.0), (10.0, 0.0), 0.25)
+        gap = LineString(route.waypoints).distance(Point(5.0, -0.4))
+        assert (gap >= clear - 1e-9) == keeps, (config, gap)
+
+
 def test_a_robot_that_stopped_for_good_is_routed_round() -> None:
     from cell.routing import Layout
     from workcell_server.routes import RobotSituation, RouteManager

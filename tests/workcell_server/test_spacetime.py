@@ -212,3 +212,52 @@ def test_a_robot_meeting_another_robot_keeps_right_even_when_the_left_looks_as_g
     a2, b2 = view("amr2", 0.0, 0.1, 0.0, (10.0, 0.1)), view("amr1", 4.0, -0.1, math.pi, (-6.0, -0.1))
     _, e1 = planner().decide([a2, b2], [], 0.0)
     assert e1.triggered and e1.plan is not None and e1.plan.xy[-1][1] > 0.0  # heading -x, its right is +y
+
+
+def test_a_robot_pushed_off_its_route_is_given_the_route_its_candidates_follow() -> None:
+    # a block the route passes below; the robot's avoidance has pushed it above the block, 2 m off
+    # the route: the candidates run along a route planned afresh from there (on over the top), and
+    # that route becomes the robot's own, so left alone it follows the one that was checked
+    block = Layout.from_geometry(machines=[[(4.0, -0.6), (6.0, -0.6), (6.0, 2.0), (4.0, 2.0)]])
+    p = planner(layout=block)
+    assert p.routes is not None
+    below = p.routes.route_points("amr1")
+    assert below is not None and below[:, 1].min() < -0.6  # round the bottom of the block
+    up = RobotView(id="amr1", t_s=1.0, x=4.5, y=2.6, theta=0.0, v=0.0, omega=0.0, goal=GOAL, max_speed_mps=0.4,
+                   max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+    (d,) = p.decide([up], [], 1.1)
+    assert not d.triggered
+    route = p.routes.route_points("amr1")
+    assert route is not None and tuple(route[0]) == pytest.approx((4.5, 2.6)) and route[:-1, 1].min() > 2.0
+    sent, _ = p.routes.update(1.1, [RobotSituation(id="amr1", t_s=1.0, x=4.5, y=2.6, goal=GOAL, radius_m=0.25,
+                                                   max_speed_mps=0.4, route_version=1, advised=False, done=False)])
+    assert [plan.version for plan in sent] == [2]  # sent to the robot with the next routes
+    # on its route, nothing is planned afresh
+    p.decide([up], [], 1.2)
+    assert p.routes.route_points("amr1") is route
+
+
+def test_what_a_candidate_would_meet_after_it_has_arrived_does_not_count() -> None:
+    # a cart on a known route crosses the goal 2 s after the robot gets there: a robot at its goal
+    # is done (the world stops it, nothing hits it there), so it is left to drive in; where arriving
+    # is not the end (production: it docks and goes on), it is held back
+    spec = ObstacleSpec(id="cart", radius_m=0.3, speed_mps=0.5, waypoints=((10.0, 3.0), (10.0, -8.0)), route_known=True)
+    cart = MoverView(id="cart", t_s=0.0, x=10.0, y=3.0, vx=0.0, vy=-0.5, radius_m=0.3)
+    near_goal = robot(x=8.5)
+    done = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(), None, {"cart": spec}, arrival_m=0.15)
+    (d,) = done.decide([near_goal], [cart], 0.0)
+    assert not d.triggered
+    (held,) = planner({"cart": spec}).decide([near_goal], [cart], 0.0)
+    assert held.triggered and held.target_id == "cart"
+    with pytest.raises(ValueError, match="arrival_m"):
+        SpacetimePlanner(load_workcell_config(), 0.1, arrival_m=0.0)
+
+
+def test_the_workcell_takes_a_robot_at_its_goal_for_done_unless_it_docks_there_and_goes_on() -> None:
+    from cell.scenario import load_scenario
+    from workcell_server.main import build_node, build_parser
+
+    for name, done in (("shop_floor", True), ("shop_floor_fleet", False)):  # the fleet does transport jobs
+        node = build_node(build_parser().parse_args(["--cell-file", name]))
+        assert node.planner is not None
+        assert node.planner.arrival_m == (load_scenario(name).goal_tolerance_m if done else None)
