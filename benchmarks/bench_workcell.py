@@ -26,6 +26,7 @@ from workcell_server.spacetime import SpacetimeConfig, SpacetimePlanner
 from workcell_server.views import MoverView, RobotView
 
 DT_S = 0.1  # [s]
+ARRIVAL_M = 0.15  # [m] a robot within this of its goal is done, as the workcell sets it for a run without jobs
 SIZES = ((1, 5), (10, 50), (50, 200))
 
 
@@ -79,7 +80,7 @@ def _median_ms(planner, robots: list, movers: list, repeats: int) -> tuple[float
 
 def bench_spacetime(n_robots: int, n_movers: int, repeats: int) -> tuple[float, int]:
     """Median SpacetimePlanner.decide() time [ms] and the robots it advised."""
-    planner = SpacetimePlanner(load_workcell_config(), DT_S, SpacetimeConfig())
+    planner = SpacetimePlanner(load_workcell_config(), DT_S, SpacetimeConfig(), arrival_m=ARRIVAL_M)
     robots, movers = make_views(n_robots, n_movers, seed=n_robots * 1000 + n_movers)
     return _median_ms(planner, robots, movers, repeats)
 
@@ -103,7 +104,7 @@ def bench_escape(repeats: int) -> tuple[float, float, float]:
         routes.update(0.0, [RobotSituation(id="amr1", t_s=0.0, x=1.0, y=0.0, goal=(10.0, 0.0), radius_m=0.25,
                                            max_speed_mps=0.4, route_version=0, advised=False, done=False)])
         planner = SpacetimePlanner(load_workcell_config(), DT_S, SpacetimeConfig(escape=escape), routes,
-                                   {"cart": cart})
+                                   {"cart": cart}, arrival_m=ARRIVAL_M)
         t0 = time.perf_counter()
         planner.decide([robot], [mover], 0.0)
         first = 1e3 * (time.perf_counter() - t0)

@@ -296,12 +296,13 @@ def plan_route(layout: Layout, start: Sequence[float], goal: Sequence[float], ra
         NoRouteError: No route even with margin 0 (the message names start and goal).
     """
     s, g = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
-    for margin in dict.fromkeys((float(margin_m), 0.5 * float(margin_m), 0.0)):
+    margins = tuple(dict.fromkeys((float(margin_m), 0.5 * float(margin_m), 0.0)))
+    for margin in margins:
         pts = _search(layout, s, g, radius_m + margin)
         if pts is not None:
             return PlannedRoute(pts, float(np.hypot(*np.diff(pts, axis=0).T).sum()), margin)
     raise NoRouteError(f"no route from {_fmt(s)} to {_fmt(g)} for a robot of radius {radius_m} m "
-                       f"(tried margins {margin_m} m, {0.5 * margin_m:g} m and 0 m)")
+                       f"(tried margins {', '.join(f'{m:g} m' for m in margins)})")
 
 
 def shortest_route_length(layout: Layout, start: Sequence[float], goal: Sequence[float],
