@@ -168,7 +168,8 @@ class RouteManager:
     def knowing(cls, layout: Layout, known: Sequence[ObstacleSpec], config: RouteConfig | None = None) -> RouteManager:
         """The route guard of a workcell that knows the routes of the ``known`` vehicles: routes
         keep clear of where the one-way ones park, and a route round the patrols of those too."""
-        parked = parking_layout(layout, known, (config or RouteConfig()).parked_clearance_m)
+        config = config or RouteConfig()
+        parked = parking_layout(layout, known, config.parked_clearance_m)
         return cls(layout, config, parked=parked, patrols=patrol_layout(parked or layout, known))
 
     def plan(self, robot_id: str, start: tuple[float, float], goal: tuple[float, float], radius_m: float,

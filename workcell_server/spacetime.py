@@ -14,10 +14,10 @@ sooner a candidate touches something. When the nominal candidate (on the route, 
 clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
 its path with its speed as the advised speed. A robot pushed well off its route gets a fresh one
 from where it is, which becomes its route; what a candidate would meet after it has arrived at
-the goal does not count where arriving ends the robot's run (``arrival_m``). Where every candidate comes inside the margin, an
-escape search off the route (``workcell_server.escape``: a time-expanded grid flood, into a side
-aisle or back into a bay) gives the way when it finds one clear of everyone; the next rounds
-keep that way while it stays clear and the robot is on it.
+the goal does not count where arriving ends the robot's run (``arrival_m``). Where every
+candidate comes inside the margin, an escape search off the route (``workcell_server.escape``:
+a time-expanded grid flood, into a side aisle or back into a bay) gives the way when it finds
+one clear of everyone; the next rounds keep that way while it stays clear and the robot is on it.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
