@@ -66,6 +66,7 @@ def test_lockstep_is_deterministic_through_the_impaired_link(procs, tmp_path, mo
     assert sa["interventions"] > 0  # and the workcell really steered
 
 
+@pytest.mark.serial  # counts late commands in real time: under a loaded CI machine it failed beside other tests
 def test_realtime_run_at_speed_5(procs, tmp_path) -> None:
     out = tmp_path / "rt"
     t0 = time.monotonic()
