@@ -458,9 +458,10 @@ class SpacetimePlanner:
         """Per candidate: the first time [s] it comes inside the margins (inf: never), the first
         time it touches with the true radii (a real contact), the time-weighted penetration
         [m s] and the end-state risk in [0, 1] (see ``_terminal``; zeros unless ``risk``); and who
-        the candidate of row ``nominal`` meets first. ``sure`` (A,): the agents whose futures are
-        known (a route or a plan), the others' margins grow with time. ``done`` (K, N): the steps
-        after the candidate has arrived (``_arrived``), at which nothing counts."""
+        the candidate of row ``nominal`` meets first before it arrives. ``sure`` (A,): the agents
+        whose futures are known (a route or a plan), the others' margins grow with time. ``done``
+        (K, N): the steps after the candidate has arrived (``_arrived``), at which nothing counts
+        and nobody met is named."""
         st, t = self.st, self._t
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration of the margins at each step
         hard = np.zeros(px.shape)  # (K, N) [m] ... of the true radii (a real touch)
@@ -472,7 +473,9 @@ class SpacetimePlanner:
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
             hard = np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=2))
-            nom = gap[nominal] < 0.0
+            nom = gap[nominal] < 0.0  # (N, A')
+            if done is not None:
+                nom &= ~done[nominal][:, None]  # nobody met after arriving is named
             if nom.any():
                 n_first = int(np.argmax(nom.any(axis=1)))
                 who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
@@ -486,7 +489,10 @@ class SpacetimePlanner:
             wall_pen = np.maximum(keep - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
             hard = np.maximum(hard, np.maximum(radius_m - clear, 0.0))
-            if who is None and (wall_pen[nominal] > 0.0).any():
+            at_wall = wall_pen[nominal] > 0.0
+            if done is not None:
+                at_wall &= ~done[nominal]
+            if who is None and at_wall.any():
                 who = "wall"
         if done is not None:
             pen[done], hard[done] = 0.0, 0.0

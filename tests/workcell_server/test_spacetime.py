@@ -141,6 +141,23 @@ def test_walls_count_as_contacts() -> None:
     assert np.all(np.isfinite(contact[wide]))  # every wide swerve touches a wall
 
 
+def test_who_is_met_after_arriving_is_not_named() -> None:
+    # the nominal candidate meets the head-on cart at some step: where it has arrived by then, the
+    # cart is neither a contact nor the one the advice names (nor a robot to keep right for)
+    p = planner()
+    cart = MoverView(id="cart", t_s=0.0, x=4.0, y=0.0, vx=-0.4, vy=0.0, radius_m=0.3)
+    px, py, _ = p._rollout(*p._route(robot(), 0.0, 0.0), robot(), 0.0, 0.0, 0.4)
+    args = (p_pred(p), np.array([0]), *p_futures(p, cart), np.zeros(2, bool), 0.25, 0.0, 0.0, p._nominal)
+    contact, _, _, _, who = p._contacts(px, py, *args)
+    assert who == "cart" and np.isfinite(contact[p._nominal])
+    meet = int(np.flatnonzero(np.isfinite(contact[p._nominal]) & (p._t >= contact[p._nominal]))[0])
+    for arrive, named in ((meet, None), (meet + 1, "cart")):  # arrived at the step it meets / one after
+        done = np.zeros(px.shape, bool)
+        done[:, arrive:] = True
+        contact, _, _, _, who = p._contacts(px, py, *args, done=done)
+        assert who == named and np.isfinite(contact[p._nominal]) == (named is not None)
+
+
 def test_advice_carries_the_chosen_candidate_as_a_time_stamped_plan() -> None:
     spec = ObstacleSpec(id="fork", radius_m=0.5, speed_mps=0.5, waypoints=((2.0, 2.0), (2.0, -8.0)), route_known=True)
     fork = MoverView(id="fork", t_s=0.0, x=2.0, y=2.0, vx=0.0, vy=-0.5, radius_m=0.5)
