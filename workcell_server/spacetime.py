@@ -466,6 +466,7 @@ class SpacetimePlanner:
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration of the margins at each step
         hard = np.zeros(px.shape)  # (K, N) [m] ... of the true radii (a real touch)
         who: str | None = None
+        live = np.ones(px.shape[1], dtype=bool) if done is None else ~done[nominal]  # (N,) before it arrives
         if others.size:
             dx = px[:, :, None] - fut_x[others].T[None, :, :]
             dy = py[:, :, None] - fut_y[others].T[None, :, :]
@@ -473,9 +474,7 @@ class SpacetimePlanner:
             gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
             hard = np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=2))
-            nom = gap[nominal] < 0.0  # (N, A')
-            if done is not None:
-                nom &= ~done[nominal][:, None]  # nobody met after arriving is named
+            nom = (gap[nominal] < 0.0) & live[:, None]  # (N, A'): nobody met after arriving is named
             if nom.any():
                 n_first = int(np.argmax(nom.any(axis=1)))
                 who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
@@ -489,10 +488,7 @@ class SpacetimePlanner:
             wall_pen = np.maximum(keep - clear, 0.0)
             pen = np.maximum(pen, wall_pen)
             hard = np.maximum(hard, np.maximum(radius_m - clear, 0.0))
-            at_wall = wall_pen[nominal] > 0.0
-            if done is not None:
-                at_wall &= ~done[nominal]
-            if who is None and at_wall.any():
+            if who is None and ((wall_pen[nominal] > 0.0) & live).any():
                 who = "wall"
         if done is not None:
             pen[done], hard[done] = 0.0, 0.0
