@@ -59,6 +59,7 @@ WAY_SLACK = 2.5  # the ways run on this many lateral offsets beyond the farthest
 KEEP_ON_WAY_M = 0.3  # [m] a robot this close to where its escape way wants it now is still on it
 KEEP_MOVING_MPS = 0.1  # [m/s] ... unless, faster than this, it drives away from where the way goes in the next second
 START_BLEND_M = 1.0  # [m] over this much driving a way moves from the robot onto its offset line
+_ARANGE_WAY = np.arange(WAY_SAMPLES, dtype=np.float64)
 MIN_MITRE = 0.03  # 1 + cos of a corner's turn below which it is taken for a U-turn (no meeting point)
 
 
@@ -124,6 +125,18 @@ class _Path:
             out.append((float(self.cum[j]), half, cross, self.pts[j], (n1 + n2) / (1.0 + cos_turn)))
         return out
 
+    @cached_property
+    def slopes(self) -> np.ndarray:
+        """(P-1, 2) change of x and y per metre of arc length along each segment (nan on one of no
+        length): the slopes ``np.interp`` takes, so that ``at`` gives its numbers exactly."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.diff(self.pts, axis=0) / np.diff(self.cum)[:, None]
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        """(P-1, 2) left unit normal of each segment."""
+        return np.stack([-self.dirs[:, 1], self.dirs[:, 0]], -1)
+
     @classmethod
     def of(cls, pts: np.ndarray) -> _Path:
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
@@ -134,12 +147,35 @@ class _Path:
         return cls(pts, cum, dirs)
 
     def at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Points (..., 2) and left normals (..., 2) at arc lengths ``s`` (clamped to the ends)."""
+        """Points (..., 2) and left normals (..., 2) at arc lengths ``s`` (clamped to the ends).
+
+        The points are ``np.interp`` of the vertices over ``cum`` to the last bit (the segment
+        found once for both coordinates and the normal, the same slope times the distance into it
+        plus its start; its last vertex at or past the end)."""
+        last = len(self.cum) - 1
         s = clamp(s, 0.0, self.cum[-1])
-        xy = np.stack([np.interp(s, self.cum, self.pts[:, 0]), np.interp(s, self.cum, self.pts[:, 1])], -1)
-        i = clamp(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.dirs) - 1)
-        d = self.dirs[i]
-        return xy, np.stack([-d[..., 1], d[..., 0]], -1)
+        j = np.searchsorted(self.cum, s, side="right") - 1  # (...) the segment s lies in: cum[j] <= s < cum[j + 1]
+        i = np.minimum(j, last - 1)
+        xy = (np.take(self.slopes, i, axis=0) * (s - np.take(self.cum, i))[..., None]
+              + np.take(self.pts, i, axis=0))
+        end = j >= last
+        if end.any():
+            xy[end] = self.pts[last]
+        return xy, np.take(self.normals, i, axis=0)
+
+    def at1(self, s: float) -> tuple[float, float, float, float]:
+        """``at`` for one arc length: (x, y, normal x, normal y), the same numbers."""
+        cum = self.cum
+        s = min(max(s, 0.0), float(cum[-1]))
+        last = len(cum) - 1
+        j = int(np.searchsorted(cum, s, side="right")) - 1
+        i = min(j, last - 1)
+        nx, ny = float(self.normals[i, 0]), float(self.normals[i, 1])
+        if j >= last:
+            return float(self.pts[last, 0]), float(self.pts[last, 1]), nx, ny
+        d = s - float(cum[i])
+        return (float(self.slopes[i, 0]) * d + float(self.pts[i, 0]),
+                float(self.slopes[i, 1]) * d + float(self.pts[i, 1]), nx, ny)
 
 
 class SpacetimePlanner:
@@ -170,6 +206,10 @@ class SpacetimePlanner:
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
         # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before
         self._ways_kept: dict[str, tuple[float, np.ndarray] | None] = {}
+        self._paths: dict[str, tuple[np.ndarray, _Path]] = {}  # robot id -> (its route's points, their _Path)
+        # per candidate row (offset-major): its offset [m] and the speed fraction it sets off at
+        self._row_offsets = np.repeat(np.array(self.st.offsets_m), self._profiles)
+        self._row_fracs = np.tile(np.array(self._start_fracs), len(self.st.offsets_m))
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
         """One planning round; one Decision per robot, in input order."""
@@ -225,12 +265,15 @@ class SpacetimePlanner:
         back to); the straight line to the goal without a layout."""
         pts = self.routes.route_points(robot.id) if self.routes is not None else None
         if pts is None or len(pts) < 2:  # no route, or one of a single point (a robot reported at its goal)
-            path = _Path.of(np.array([[x, y], list(robot.goal)], dtype=np.float64))
-            return path, project(path.pts, path.cum, (x, y))
-        path = _Path.of(pts)
+            # the line starts where the robot is, so its arc length there is 0 (what project gives)
+            return _Path.of(np.array([[x, y], list(robot.goal)], dtype=np.float64)), 0.0
+        held = self._paths.get(robot.id)
+        if held is None or held[0] is not pts:  # the arrays of a route are built once, while it is the robot's
+            held = self._paths[robot.id] = (pts, _Path.of(pts))
+        path = held[1]
         s0 = project(path.pts, path.cum, (x, y))
-        near, _ = path.at(np.array(s0))
-        if self.routes is not None and math.hypot(x - near[0], y - near[1]) > self.st.off_route_m:
+        near_x, near_y, _, _ = path.at1(s0)
+        if self.routes is not None and math.hypot(x - near_x, y - near_y) > self.st.off_route_m:
             try:
                 planned = self.routes.route_from((x, y), robot.goal, robot.radius_m)
             except NoRouteError:
@@ -348,9 +391,8 @@ class SpacetimePlanner:
         xs, ys = np.concatenate(([x], cx)), np.concatenate(([y], cy))
         v = np.hypot(np.diff(xs), np.diff(ys)) / self.st.step_s
         v = np.concatenate((v, v[-1:]))
-        return PlanAdvice(t0_s=t_eff, dt_s=self.st.step_s,
-                          xy=tuple((float(a), float(b)) for a, b in zip(xs, ys, strict=True)),
-                          v=tuple(float(s) for s in v))
+        return PlanAdvice(t0_s=t_eff, dt_s=self.st.step_s, xy=tuple(zip(xs.tolist(), ys.tolist(), strict=True)),
+                          v=tuple(v.tolist()))
 
     def _within_reach(self, others: np.ndarray, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
                       x: float, y: float, robot: RobotView) -> np.ndarray:
@@ -384,8 +426,8 @@ class SpacetimePlanner:
         pull = st.pull_over and fracs is None
         offsets = st.offsets_m if offsets is None else offsets
         fracs = st.speed_fracs if fracs is None else fracs
-        p0, n0 = path.at(np.array(s0))
-        e0 = float(np.dot(np.array([x, y]) - p0, n0))  # signed lateral offset now
+        p0x, p0y, n0x, n0y = path.at1(s0)
+        e0 = float(np.dot(np.array([x - p0x, y - p0y]), np.array([n0x, n0y])))  # signed lateral offset now
         vt = np.array(fracs) * robot.max_speed_mps  # (F,) target speeds
         a = robot.max_accel_mps2 or math.inf
         speeds = vt[:, None] + (v - vt[:, None]) * clamp(1.0 - a * t[None, :] / np.maximum(
@@ -394,27 +436,25 @@ class SpacetimePlanner:
         # the grid of every way is the same whatever the offsets asked for, so the nominal
         # candidate alone has the numbers of its row among all of them
         reach = max(robot.max_speed_mps, v) * st.horizon_s + WAY_SLACK * max(max(map(abs, st.offsets_m)), abs(e0))
-        wx, wy, wu, length = self._ways(path, s0, e0, np.array(offsets, dtype=np.float64), reach,
-                                        (x - float(p0[0] + e0 * n0[0]), y - float(p0[1] + e0 * n0[1])))
+        way, length = self._ways(path, s0, e0, np.array(offsets, dtype=np.float64), reach,
+                                        (x - (p0x + e0 * n0x), y - (p0y + e0 * n0y)))
         profiles = len(fracs) + int(pull)
-        px = np.empty((len(offsets), profiles, len(t)))
-        py, s_end = np.empty_like(px), np.empty((len(offsets), profiles))
+        dist = np.empty((len(offsets), profiles, len(t)))  # (O, profiles, N) [m] driven along each way
+        dist[:, :len(fracs)] = driven
         if pull:  # the lateral way to go takes this much driving at the steepest, or the braking does
             slope = st.lateral_slope
             reach_at = np.abs(np.array(offsets) - e0) * math.hypot(1.0, slope) / slope
             brake = v * v / (2.0 * a) if math.isfinite(a) else 0.0
-            top = driven[int(np.argmax(fracs))]
-        for o in range(len(offsets)):
-            d = driven if not pull else np.vstack((driven, np.minimum(top, max(reach_at[o], brake))))
-            d = np.minimum(d, length[o, -1])  # a way that ends (the route's end) holds there
-            px[o], py[o] = np.interp(d, length[o], wx[o]), np.interp(d, length[o], wy[o])
-            s_end[o] = np.interp(d[:, -1], length[o], wu[o])
-        return px.reshape(-1, len(t)), py.reshape(-1, len(t)), np.minimum(s_end, path.cum[-1]).reshape(-1)
+            dist[:, -1] = np.minimum(driven[int(np.argmax(fracs))], np.maximum(reach_at, brake)[:, None])
+        dist = np.minimum(dist, length[:, -1:, None])  # a way that ends (the route's end) holds there
+        at = _interp_rows(dist, length, way)  # (O, profiles, N, 3): x, y, arc length along the route
+        return (at[..., 0].reshape(-1, len(t)), at[..., 1].reshape(-1, len(t)),
+                np.minimum(at[:, :, -1, 2], path.cum[-1]).reshape(-1))
 
     def _ways(self, path: _Path, s0: float, e0: float, offsets: np.ndarray, reach_m: float,
-              start_error: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The way a candidate of each offset drives, sampled at WAY_SAMPLES points (O, J): x, y,
-        the route's arc length there, and the way's own length from its start.
+              start_error: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+        """The way a candidate of each offset drives, sampled at WAY_SAMPLES points: (O, J, 3) its
+        x, y and the route's arc length there, and (O, J) the way's own length from its start.
 
         The lateral offset moves from ``e0`` towards its target at up to atan(lateral_slope) from
         the route, the rest of the driving being forward progress (closed form: after driving ell
@@ -429,7 +469,9 @@ class SpacetimePlanner:
         st = self.st
         slope = st.lateral_slope
         sin_max, cos_max = slope / math.hypot(1.0, slope), 1.0 / math.hypot(1.0, slope)
-        ell = np.linspace(0.0, reach_m, WAY_SAMPLES)[None, :]  # (1, J) [m] driven, as if the route were straight
+        ell = _ARANGE_WAY * (reach_m / (WAY_SAMPLES - 1))  # np.linspace(0, reach_m, WAY_SAMPLES)'s numbers
+        ell[-1] = reach_m
+        ell = ell[None, :]  # (1, J) [m] driven, as if the route were straight
         gap = offsets[:, None] - e0  # (O, 1) [m] lateral way to go
         lateral = np.minimum(np.abs(gap), sin_max * ell)  # (O, J)
         e = e0 + np.sign(gap) * lateral
@@ -447,9 +489,12 @@ class SpacetimePlanner:
                 xy[inside] = vertex + e[inside][:, None] * mitre
         fade = np.maximum(1.0 - ell[0] / START_BLEND_M, 0.0)[None, :, None]  # (1, J, 1)
         xy = xy + fade * np.array(start_error)
-        step = np.hypot(*np.diff(xy, axis=1).transpose(2, 0, 1))  # (O, J-1)
-        length = np.concatenate((np.zeros((len(offsets), 1)), np.cumsum(step, axis=1)), axis=1)
-        return xy[..., 0], xy[..., 1], u, length
+        way = np.empty(xy.shape[:2] + (3,))
+        way[..., :2], way[..., 2] = xy, u
+        d = np.diff(xy, axis=1)
+        length = np.zeros(u.shape)  # (O, J) [m] the way's length from its start
+        np.cumsum(np.hypot(d[..., 0], d[..., 1]), axis=1, out=length[:, 1:])
+        return way, length
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
@@ -527,9 +572,13 @@ class SpacetimePlanner:
         """Risk of each candidate's end state in [0, 1]: how soon it would touch someone if everyone
         held their velocity from the horizon on (a candidate that waits in a vehicle's way pays here)."""
         st = self.st
-        rv = np.stack([px[:, -1] - px[:, -2], py[:, -1] - py[:, -2]], -1) / st.step_s  # (K, 2)
-        ov = np.stack([fut_x[others, -1] - fut_x[others, -2], fut_y[others, -1] - fut_y[others, -2]], -1) / st.step_s
-        rel = np.stack([fut_x[others, -1], fut_y[others, -1]], -1)[None] - np.stack([px[:, -1], py[:, -1]], -1)[:, None]
+        ends = np.empty((2, px.shape[0], 2))  # (one before the last step or the last, K, x or y)
+        ends[:, :, 0], ends[:, :, 1] = px[:, -2:].T, py[:, -2:].T
+        oth = np.empty((2, len(others), 2))  # ... of the others
+        oth[:, :, 0], oth[:, :, 1] = fut_x[others, -2:].T, fut_y[others, -2:].T
+        rv = (ends[1] - ends[0]) / st.step_s  # (K, 2)
+        ov = (oth[1] - oth[0]) / st.step_s  # (A', 2)
+        rel = oth[1][None] - ends[1][:, None]
         ttc = time_to_contact(rel, rv[:, None, :] - ov[None, :, :], radius_m + pred.radius_m[others] + st.margin_m)
         return clamp(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
@@ -543,8 +592,7 @@ class SpacetimePlanner:
         the end state's risk."""
         st = self.st
         lost = path.cum[-1] - s_end  # [m] route left at the horizon
-        offsets = np.repeat(np.array(st.offsets_m), self._profiles)
-        frac = np.tile(np.array(self._start_fracs), len(st.offsets_m))
+        offsets, frac = self._row_offsets, self._row_fracs
         change = np.abs(frac - v / max(robot.max_speed_mps, 1e-9))
         switch = (side != 0.0) & (offsets * side < 0.0)
         w_left = st.w_left_robot if meets_robot else st.w_left
@@ -580,3 +628,30 @@ def _first(pen: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(K,) the first time [s] of ``t`` (N,) at which ``pen`` (K, N) is positive (inf: never)."""
     hit = pen > 0.0
     return np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
+
+
+def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp(x[r], xp[r], fp[r, :, c])`` for every row r and column c, to the last bit.
+
+    x: (R, ...) the points; xp: (R, J) each row's increasing knots; fp: (R, J, C) the values, C
+    columns of them (the way a candidate drives is sampled at the same knots for its x, y and arc
+    length, so the segment each point lies in is found once for all three). Returns (R, ..., C)."""
+    rows, knots = xp.shape
+    j = np.empty(x.shape, dtype=np.intp)  # (R, ...) xp[r, j] <= x < xp[r, j + 1], as np.interp finds it
+    for r in range(rows):
+        j[r] = np.searchsorted(xp[r], x[r], side="right")
+    j -= 1
+    base = np.arange(rows).reshape((rows,) + (1,) * (x.ndim - 1))
+    i = clamp(j, 0, knots - 2)
+    at, at_slope = base * knots + i, base * (knots - 1) + i  # flat indices of the segment's start and slope
+    with np.errstate(divide="ignore", invalid="ignore"):  # a segment of no length is never the one used
+        slopes = np.diff(fp, axis=1) / np.diff(xp, axis=1)[:, :, None]  # (R, J-1, C), np.interp's slopes
+        cols = fp.shape[2]
+        y = (np.take(slopes.reshape(-1, cols), at_slope, axis=0) * (x - np.take(xp, at))[..., None]
+             + np.take(fp.reshape(-1, cols), at, axis=0))
+    below, end = j < 0, j >= knots - 1
+    if below.any():
+        y[below] = np.broadcast_to(fp[:, 0].reshape(base.shape + (cols,)), y.shape)[below]
+    if end.any():
+        y[end] = np.broadcast_to(fp[:, -1].reshape(base.shape + (cols,)), y.shape)[end]
+    return y
