@@ -31,6 +31,7 @@ seconds, in well under a millisecond per robot.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ import shapely
 from pydantic import BaseModel, ConfigDict, Field
 
 from cell.geometry import clamp
-from cell.polyline import cumulative_length, project
+from cell.polyline import project
 from cell.route_prediction import predict as predict_along_route
 from cell.routing import NoRouteError
 from cell.scenario import ObstacleSpec
@@ -59,6 +60,7 @@ WAY_SLACK = 2.5  # the ways run on this many lateral offsets beyond the farthest
 KEEP_ON_WAY_M = 0.3  # [m] a robot this close to where its escape way wants it now is still on it
 KEEP_MOVING_MPS = 0.1  # [m/s] ... unless, faster than this, it drives away from where the way goes in the next second
 START_BLEND_M = 1.0  # [m] over this much driving a way moves from the robot onto its offset line
+_LEFT = np.array([-1.0, 1.0])
 _ARANGE_WAY = np.arange(WAY_SAMPLES, dtype=np.float64)
 MIN_MITRE = 0.03  # 1 + cos of a corner's turn below which it is taken for a U-turn (no meeting point)
 
@@ -129,20 +131,20 @@ class _Path:
     def slopes(self) -> np.ndarray:
         """(P-1, 2) change of x and y per metre of arc length along each segment (nan on one of no
         length): the slopes ``np.interp`` takes, so that ``at`` gives its numbers exactly."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.diff(self.pts, axis=0) / np.diff(self.cum)[:, None]
+        run = np.diff(self.cum)
+        return np.diff(self.pts, axis=0) / np.where(run > 0.0, run, np.nan)[:, None]
 
     @cached_property
     def normals(self) -> np.ndarray:
         """(P-1, 2) left unit normal of each segment."""
-        return np.stack([-self.dirs[:, 1], self.dirs[:, 0]], -1)
+        return self.dirs[:, ::-1] * _LEFT  # (-dy, dx), the signs flipped exactly
 
     @classmethod
     def of(cls, pts: np.ndarray) -> _Path:
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
-        cum = cumulative_length(pts)
         seg = np.diff(pts, axis=0)
         n = np.hypot(seg[:, 0], seg[:, 1])
+        cum = np.concatenate(([0.0], np.cumsum(n)))  # cell.polyline.cumulative_length's numbers
         dirs = np.where(n[:, None] > 1e-12, seg / np.where(n > 1e-12, n, 1.0)[:, None], 0.0)
         return cls(pts, cum, dirs)
 
@@ -165,17 +167,32 @@ class _Path:
 
     def at1(self, s: float) -> tuple[float, float, float, float]:
         """``at`` for one arc length: (x, y, normal x, normal y), the same numbers."""
-        cum = self.cum
-        s = min(max(s, 0.0), float(cum[-1]))
+        cum, pts, slopes, normals = self._lists
+        s = min(max(s, 0.0), cum[-1])
         last = len(cum) - 1
-        j = int(np.searchsorted(cum, s, side="right")) - 1
+        j = bisect.bisect_right(cum, s) - 1  # searchsorted(side="right") - 1
         i = min(j, last - 1)
-        nx, ny = float(self.normals[i, 0]), float(self.normals[i, 1])
+        nx, ny = normals[i]
         if j >= last:
-            return float(self.pts[last, 0]), float(self.pts[last, 1]), nx, ny
-        d = s - float(cum[i])
-        return (float(self.slopes[i, 0]) * d + float(self.pts[i, 0]),
-                float(self.slopes[i, 1]) * d + float(self.pts[i, 1]), nx, ny)
+            return pts[last][0], pts[last][1], nx, ny
+        d = s - cum[i]
+        return slopes[i][0] * d + pts[i][0], slopes[i][1] * d + pts[i][1], nx, ny
+
+    @cached_property
+    def _lists(self) -> tuple[list, list, list, list]:
+        """cum, pts, slopes and normals as Python floats, for ``at1``."""
+        return self.cum.tolist(), self.pts.tolist(), self.slopes.tolist(), self.normals.tolist()
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """One robot's round of candidates before they are rolled out (see ``SpacetimePlanner._prepare``)."""
+
+    driven: np.ndarray  # (F, N) [m] distance driven by each step at each speed fraction
+    pull_at: np.ndarray | None  # (O, N) [m] ... by the pull-over profile of each offset (None: no pull-over)
+    way: np.ndarray  # (O, J, 3) each offset's way: x, y and the route's arc length there
+    length: np.ndarray  # (O, J) [m] its own length from its start
+    end: float  # [m] the route's length
 
 
 class SpacetimePlanner:
@@ -302,18 +319,20 @@ class SpacetimePlanner:
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         # the nominal candidate alone first (the same numbers as its row among all of them): when
         # it is clear, as on most ticks, the robot is left to its route without the full search
-        o, f = divmod(self._nominal, self._profiles)
-        nx, ny, _ = self._rollout(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
+        prep = self._prepare(path, s0, robot, x, y, v)
+        field = self._field(pred, near, fut_x, fut_y, sure, robot.radius_m) if near.size else None
+        nx, ny, _ = self._candidates(prep, *divmod(self._nominal, self._profiles))
         n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
-                                               risk=False, done=self._arrived(nx, ny, robot))
+                                               risk=False, done=self._arrived(nx, ny, robot), field=field)
         if n_contact[0] == NEVER_S:
             self._side.pop(robot.id, None)
             self._ways_kept.pop(robot.id, None)  # released: a later escape is searched afresh
             return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
                             subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), nx[0], ny[0]
-        px, py, s_end = self._rollout(path, s0, robot, x, y, v)  # (K, N) candidate positions, (K,) progress
+        px, py, s_end = self._candidates(prep)  # (K, N) candidate positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
-                                                          x, y, self._nominal, done=self._arrived(px, py, robot))
+                                                          x, y, self._nominal, done=self._arrived(px, py, robot),
+                                                          field=field)
         cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
                           meets_robot=who in pred.ids[pred.n_movers:])  # the robots are the rows after the movers
         best = int(np.argmin(cost))
@@ -422,6 +441,12 @@ class SpacetimePlanner:
         horizon (K,), from arc length ``s0``. Each candidate drives its offset's way (``_ways``)
         at its speed profile: its position at a time is where the way's length equals the
         distance driven by then."""
+        return self._candidates(self._prepare(path, s0, robot, x, y, v, offsets, fracs))
+
+    def _prepare(self, path: _Path, s0: float, robot: RobotView, x: float, y: float, v: float,
+                 offsets: Sequence[float] | None = None, fracs: Sequence[float] | None = None) -> _Prepared:
+        """What the candidates of ``_rollout`` share: each offset's way and each speed profile's
+        distance driven (``_candidates`` then rolls out all of them, or one)."""
         st, t = self.st, self._t
         pull = st.pull_over and fracs is None
         offsets = st.offsets_m if offsets is None else offsets
@@ -437,19 +462,34 @@ class SpacetimePlanner:
         # candidate alone has the numbers of its row among all of them
         reach = max(robot.max_speed_mps, v) * st.horizon_s + WAY_SLACK * max(max(map(abs, st.offsets_m)), abs(e0))
         way, length = self._ways(path, s0, e0, np.array(offsets, dtype=np.float64), reach,
-                                        (x - (p0x + e0 * n0x), y - (p0y + e0 * n0y)))
-        profiles = len(fracs) + int(pull)
-        dist = np.empty((len(offsets), profiles, len(t)))  # (O, profiles, N) [m] driven along each way
-        dist[:, :len(fracs)] = driven
+                                 (x - (p0x + e0 * n0x), y - (p0y + e0 * n0y)))
+        pull_at = None
         if pull:  # the lateral way to go takes this much driving at the steepest, or the braking does
             slope = st.lateral_slope
             reach_at = np.abs(np.array(offsets) - e0) * math.hypot(1.0, slope) / slope
             brake = v * v / (2.0 * a) if math.isfinite(a) else 0.0
-            dist[:, -1] = np.minimum(driven[int(np.argmax(fracs))], np.maximum(reach_at, brake)[:, None])
+            pull_at = np.minimum(driven[int(np.argmax(fracs))], np.maximum(reach_at, brake)[:, None])  # (O, N)
+        return _Prepared(driven, pull_at, way, length, float(path.cum[-1]))
+
+    def _candidates(self, prep: _Prepared, o: int | None = None, f: int | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``_rollout``'s numbers for every candidate of ``prep``, or only for the one of offset
+        row ``o`` and speed fraction ``f`` (not the pull-over profile): the same as its row among
+        them all."""
+        n = len(self._t)
+        if o is None:
+            way, length = prep.way, prep.length
+            profiles = len(prep.driven) + int(prep.pull_at is not None)
+            dist = np.empty((len(length), profiles, n))  # (O, profiles, N) [m] driven along each way
+            dist[:, :len(prep.driven)] = prep.driven
+            if prep.pull_at is not None:
+                dist[:, -1] = prep.pull_at
+        else:
+            way, length = prep.way[o:o + 1], prep.length[o:o + 1]
+            dist = prep.driven[f].reshape(1, 1, n)
         dist = np.minimum(dist, length[:, -1:, None])  # a way that ends (the route's end) holds there
         at = _interp_rows(dist, length, way)  # (O, profiles, N, 3): x, y, arc length along the route
-        return (at[..., 0].reshape(-1, len(t)), at[..., 1].reshape(-1, len(t)),
-                np.minimum(at[:, :, -1, 2], path.cum[-1]).reshape(-1))
+        return at[..., 0].reshape(-1, n), at[..., 1].reshape(-1, n), np.minimum(at[:, :, -1, 2], prep.end).reshape(-1)
 
     def _ways(self, path: _Path, s0: float, e0: float, offsets: np.ndarray, reach_m: float,
               start_error: tuple[float, float] = (0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
@@ -498,7 +538,8 @@ class SpacetimePlanner:
 
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
-                  x0: float, y0: float, nominal: int, risk: bool = True, done: np.ndarray | None = None
+                  x0: float, y0: float, nominal: int, risk: bool = True, done: np.ndarray | None = None,
+                  field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first time [s] it comes inside the margins (inf: never), the first
         time it touches with the true radii (a real contact), the time-weighted penetration
@@ -506,17 +547,15 @@ class SpacetimePlanner:
         the candidate of row ``nominal`` meets first before it arrives. ``sure`` (A,): the agents
         whose futures are known (a route or a plan), the others' margins grow with time. ``done``
         (K, N): the steps after the candidate has arrived (``_arrived``), at which nothing counts
-        and nobody met is named."""
+        and nobody met is named. ``field``: ``_field`` of ``others``, when it is at hand."""
         st, t = self.st, self._t
         pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration of the margins at each step
         hard = np.zeros(px.shape)  # (K, N) [m] ... of the true radii (a real touch)
         who: str | None = None
         live = np.ones(px.shape[1], dtype=bool) if done is None else ~done[nominal]  # (N,) before it arrives
         if others.size:
-            dx = px[:, :, None] - fut_x[others].T[None, :, :]
-            dy = py[:, :, None] - fut_y[others].T[None, :, :]
-            margin = self._margins(pred, others, sure, t).T[None, :, :]  # (1, N, A')
-            gap = np.hypot(dx, dy) - (radius_m + pred.radius_m[others][None, None, :] + margin)
+            fx, fy, margin, reach = self._field(pred, others, fut_x, fut_y, sure, radius_m) if field is None else field
+            gap = np.hypot(px[:, :, None] - fx, py[:, :, None] - fy) - reach
             pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
             hard = np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=2))
             nom = (gap[nominal] < 0.0) & live[:, None]  # (N, A'): nobody met after arriving is named
@@ -557,6 +596,14 @@ class SpacetimePlanner:
             return None
         at = np.hypot(px - robot.goal[0], py - robot.goal[1]) <= self.arrival_m
         return np.logical_or.accumulate(at, axis=1)
+
+    def _field(self, pred: Prediction, others: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray,
+               radius_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What ``_contacts`` checks candidates against, each (1, N, A'): the futures of ``others``
+        (x, y), their margins and the reach (both radii and the margin)."""
+        margin = self._margins(pred, others, sure, self._t).T[None, :, :]
+        return (fut_x[others].T[None, :, :], fut_y[others].T[None, :, :], margin,
+                radius_m + pred.radius_m[others][None, None, :] + margin)
 
     def _margins(self, pred: Prediction, agents: np.ndarray, sure: np.ndarray, t: np.ndarray) -> np.ndarray:
         """(len(agents), len(t)) [m] the clearance kept from each agent at times ``t``: the margin,
