@@ -278,3 +278,52 @@ def test_the_workcell_takes_a_robot_at_its_goal_for_done_unless_it_docks_there_a
         node = build_node(build_parser().parse_args(["--cell-file", name]))
         assert node.planner is not None
         assert node.planner.arrival_m == (load_scenario(name).goal_tolerance_m if done else None)
+
+
+def _random_knots(rng: np.random.Generator, rows: int, knots: int) -> np.ndarray:
+    """(rows, knots) nondecreasing, with runs of equal knots (a way that holds at its end) and
+    rows of one repeated knot (a route of no length)."""
+    xp = np.sort(rng.random((rows, knots)) * rng.uniform(0.01, 20.0), axis=1)
+    xp[:, 0] = 0.0
+    hold = rng.random(rows) < 0.3
+    xp[hold, knots // 2:] = xp[hold, knots // 2:knots // 2 + 1]
+    xp[rng.random(rows) < 0.1] = 0.0
+    return xp
+
+
+def test_path_points_are_np_interp_to_the_last_bit() -> None:
+    """_Path.at and at1 find the segment once for x, y and the normal: the numbers must stay
+    np.interp's (lockstep runs are compared byte for byte across versions)."""
+    from cell.geometry import clamp
+    from workcell_server.spacetime import _Path
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        pts = rng.normal(size=(int(rng.integers(2, 8)), 2)) * rng.uniform(0.1, 10.0)
+        if rng.random() < 0.3:  # a repeated vertex: a segment of no length
+            pts[int(rng.integers(1, len(pts)))] = pts[int(rng.integers(0, len(pts)))]
+        path = _Path.of(pts)
+        s = np.concatenate([rng.uniform(-1.0, path.cum[-1] + 1.0, size=40), path.cum, [-0.0, path.cum[-1]]])
+        c = clamp(s, 0.0, path.cum[-1])
+        want = np.stack([np.interp(c, path.cum, pts[:, 0]), np.interp(c, path.cum, pts[:, 1])], -1)
+        i = clamp(np.searchsorted(path.cum, c, side="right") - 1, 0, len(path.dirs) - 1)
+        normal = np.stack([-path.dirs[i, 1], path.dirs[i, 0]], -1)
+        xy, nrm = path.at(s.reshape(1, -1))  # (1, S): the shape is kept
+        assert np.array_equal(xy.reshape(-1, 2), want) and np.array_equal(nrm.reshape(-1, 2), normal)
+        for k in range(0, len(s), 7):
+            assert path.at1(float(s[k])) == (*want[k].tolist(), *normal[k].tolist())
+
+
+def test_rows_are_interpolated_as_np_interp_does_each_row() -> None:
+    from workcell_server.spacetime import _interp_rows
+
+    rng = np.random.default_rng(8)
+    for _ in range(300):
+        rows, knots = int(rng.integers(1, 10)), int(rng.integers(2, 65))
+        xp = _random_knots(rng, rows, knots)
+        x = rng.random((rows, 3, 20)) * (xp.max() + 1.0) - 0.3  # below the first knot, between, past the last
+        x[:, 0, :min(20, knots)] = xp[:, :20]  # on the knots, and next to them
+        x[:, 1, :min(20, knots)] = np.nextafter(xp[:, :20], np.inf)
+        fp = rng.normal(size=(rows, knots, 3))
+        want = np.stack([np.stack([np.interp(x[r], xp[r], fp[r, :, c]) for c in range(3)], -1) for r in range(rows)])
+        assert np.array_equal(_interp_rows(x, xp, fp), want)
