@@ -52,7 +52,7 @@ from workcell_server.escape import WALL_SLACK_M, EscapeSearch
 from workcell_server.predict import Prediction, predict_agents
 from workcell_server.routes import RouteManager
 from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
-from workcell_server.vo import time_to_contact
+from workcell_server.vo import SPEED_EPS_MPS2
 
 NEVER_S = math.inf
 WAY_SAMPLES = 64  # points a candidate's way is sampled at (about 0.1 m apart at 0.5 m/s over 6 s)
@@ -192,6 +192,7 @@ class _Prepared:
     pull_at: np.ndarray | None  # (O, N) [m] ... by the pull-over profile of each offset (None: no pull-over)
     way: np.ndarray  # (O, J, 3) each offset's way: x, y and the route's arc length there
     length: np.ndarray  # (O, J) [m] its own length from its start
+    slopes: np.ndarray  # (O, J-1, 3) way over length, as np.interp takes them (see _interp_rows)
     end: float  # [m] the route's length
 
 
@@ -469,7 +470,7 @@ class SpacetimePlanner:
             reach_at = np.abs(np.array(offsets) - e0) * math.hypot(1.0, slope) / slope
             brake = v * v / (2.0 * a) if math.isfinite(a) else 0.0
             pull_at = np.minimum(driven[int(np.argmax(fracs))], np.maximum(reach_at, brake)[:, None])  # (O, N)
-        return _Prepared(driven, pull_at, way, length, float(path.cum[-1]))
+        return _Prepared(driven, pull_at, way, length, _slopes_rows(length, way), float(path.cum[-1]))
 
     def _candidates(self, prep: _Prepared, o: int | None = None, f: int | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -478,17 +479,17 @@ class SpacetimePlanner:
         them all."""
         n = len(self._t)
         if o is None:
-            way, length = prep.way, prep.length
+            way, length, slopes = prep.way, prep.length, prep.slopes
             profiles = len(prep.driven) + int(prep.pull_at is not None)
             dist = np.empty((len(length), profiles, n))  # (O, profiles, N) [m] driven along each way
             dist[:, :len(prep.driven)] = prep.driven
             if prep.pull_at is not None:
                 dist[:, -1] = prep.pull_at
         else:
-            way, length = prep.way[o:o + 1], prep.length[o:o + 1]
+            way, length, slopes = prep.way[o:o + 1], prep.length[o:o + 1], prep.slopes[o:o + 1]
             dist = prep.driven[f].reshape(1, 1, n)
         dist = np.minimum(dist, length[:, -1:, None])  # a way that ends (the route's end) holds there
-        at = _interp_rows(dist, length, way)  # (O, profiles, N, 3): x, y, arc length along the route
+        at = _interp_rows(dist, length, way, slopes)  # (O, profiles, N, 3): x, y, arc length along the route
         return at[..., 0].reshape(-1, n), at[..., 1].reshape(-1, n), np.minimum(at[:, :, -1, 2], prep.end).reshape(-1)
 
     def _ways(self, path: _Path, s0: float, e0: float, offsets: np.ndarray, reach_m: float,
@@ -549,19 +550,19 @@ class SpacetimePlanner:
         (K, N): the steps after the candidate has arrived (``_arrived``), at which nothing counts
         and nobody met is named. ``field``: ``_field`` of ``others``, when it is at hand."""
         st, t = self.st, self._t
-        pen = np.zeros(px.shape)  # (K, N) [m] deepest penetration of the margins at each step
-        hard = np.zeros(px.shape)  # (K, N) [m] ... of the true radii (a real touch)
+        both = np.zeros((2,) + px.shape)  # (2, K, N) [m] deepest penetration of the margins at each
+        pen, hard = both  # step, and of the true radii (a real touch); views, filled in place
         who: str | None = None
         live = np.ones(px.shape[1], dtype=bool) if done is None else ~done[nominal]  # (N,) before it arrives
         if others.size:
             fx, fy, margin, reach = self._field(pred, others, fut_x, fut_y, sure, radius_m) if field is None else field
-            gap = np.hypot(px[:, :, None] - fx, py[:, :, None] - fy) - reach
-            pen = np.maximum(pen, np.maximum(-gap, 0.0).max(axis=2))
-            hard = np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=2))
-            nom = (gap[nominal] < 0.0) & live[:, None]  # (N, A'): nobody met after arriving is named
+            gap = np.hypot(px[None] - fx, py[None] - fy) - reach  # (A', K, N) [m]
+            np.maximum(pen, np.maximum(-gap, 0.0).max(axis=0), out=pen)
+            np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=0), out=hard)
+            nom = (gap[:, nominal] < 0.0) & live[None, :]  # (A', N): nobody met after arriving is named
             if nom.any():
-                n_first = int(np.argmax(nom.any(axis=1)))
-                who = pred.ids[int(others[int(np.argmax(nom[n_first]))])]
+                n_first = int(np.argmax(nom.any(axis=0)))
+                who = pred.ids[int(others[int(np.argmax(nom[:, n_first]))])]
         if self.routes is not None and (self.routes.layout.walls or self.routes.layout.machines):
             # the wall margin is kept where there is room for it; a robot already closer than that
             # (pushed by its avoidance) only must not get closer still, or it could never move
@@ -570,16 +571,17 @@ class SpacetimePlanner:
             keep = max(min(radius_m + st.wall_margin_m, here - WALL_SLACK_M), radius_m)
             clear = layout.clearance(px, py, cap)
             wall_pen = np.maximum(keep - clear, 0.0)
-            pen = np.maximum(pen, wall_pen)
-            hard = np.maximum(hard, np.maximum(radius_m - clear, 0.0))
+            np.maximum(pen, wall_pen, out=pen)
+            np.maximum(hard, np.maximum(radius_m - clear, 0.0), out=hard)
             if who is None and ((wall_pen[nominal] > 0.0) & live).any():
                 who = "wall"
         if done is not None:
             pen[done], hard[done] = 0.0, 0.0
         # a contact is the end of the run: the candidate stays in it for the rest of the horizon
         # (and a wall is a line, so a candidate through it must not look free beyond it)
-        pen = np.maximum.accumulate(pen, axis=1)
-        first, first_hard = _first(pen, t), _first(np.maximum.accumulate(hard, axis=1), t)
+        both = np.maximum.accumulate(both, axis=2)
+        pen = both[0]
+        first, first_hard = _first(both, t)
         weight = 1.0 - t / st.horizon_s + 0.05  # sooner counts more
         depth = (pen * weight[None, :]).sum(axis=1) * st.step_s
         end_risk = np.zeros(px.shape[0])
@@ -599,11 +601,11 @@ class SpacetimePlanner:
 
     def _field(self, pred: Prediction, others: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray,
                radius_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """What ``_contacts`` checks candidates against, each (1, N, A'): the futures of ``others``
+        """What ``_contacts`` checks candidates against, each (A', 1, N): the futures of ``others``
         (x, y), their margins and the reach (both radii and the margin)."""
-        margin = self._margins(pred, others, sure, self._t).T[None, :, :]
-        return (fut_x[others].T[None, :, :], fut_y[others].T[None, :, :], margin,
-                radius_m + pred.radius_m[others][None, None, :] + margin)
+        margin = self._margins(pred, others, sure, self._t)[:, None, :]
+        return (fut_x[others][:, None, :], fut_y[others][:, None, :], margin,
+                radius_m + pred.radius_m[others][:, None, None] + margin)
 
     def _margins(self, pred: Prediction, agents: np.ndarray, sure: np.ndarray, t: np.ndarray) -> np.ndarray:
         """(len(agents), len(t)) [m] the clearance kept from each agent at times ``t``: the margin,
@@ -619,14 +621,12 @@ class SpacetimePlanner:
         """Risk of each candidate's end state in [0, 1]: how soon it would touch someone if everyone
         held their velocity from the horizon on (a candidate that waits in a vehicle's way pays here)."""
         st = self.st
-        ends = np.empty((2, px.shape[0], 2))  # (one before the last step or the last, K, x or y)
-        ends[:, :, 0], ends[:, :, 1] = px[:, -2:].T, py[:, -2:].T
-        oth = np.empty((2, len(others), 2))  # ... of the others
-        oth[:, :, 0], oth[:, :, 1] = fut_x[others, -2:].T, fut_y[others, -2:].T
-        rv = (ends[1] - ends[0]) / st.step_s  # (K, 2)
-        ov = (oth[1] - oth[0]) / st.step_s  # (A', 2)
-        rel = oth[1][None] - ends[1][:, None]
-        ttc = time_to_contact(rel, rv[:, None, :] - ov[None, :, :], radius_m + pred.radius_m[others] + st.margin_m)
+        ox, oy = fut_x[others, -2:], fut_y[others, -2:]  # (A', 2) the others' last two steps
+        rvx, rvy = (px[:, -1] - px[:, -2]) / st.step_s, (py[:, -1] - py[:, -2]) / st.step_s  # (K,)
+        ovx, ovy = (ox[:, 1] - ox[:, 0]) / st.step_s, (oy[:, 1] - oy[:, 0]) / st.step_s  # (A',)
+        ttc = _time_to_contact_xy(ox[None, :, 1] - px[:, -1, None], oy[None, :, 1] - py[:, -1, None],
+                                  rvx[:, None] - ovx[None, :], rvy[:, None] - ovy[None, :],
+                                  radius_m + pred.radius_m[others] + st.margin_m)  # (K, A')
         return clamp(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
     def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, near: np.ndarray, contact: np.ndarray,
@@ -672,17 +672,38 @@ class SpacetimePlanner:
 
 
 def _first(pen: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(K,) the first time [s] of ``t`` (N,) at which ``pen`` (K, N) is positive (inf: never)."""
+    """(..., K) the first time [s] of ``t`` (N,) at which ``pen`` (..., K, N) is positive (inf: never)."""
     hit = pen > 0.0
-    return np.where(hit.any(axis=1), t[np.argmax(hit, axis=1)], NEVER_S)
+    return np.where(hit.any(axis=-1), t[np.argmax(hit, axis=-1)], NEVER_S)
 
 
-def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+def _time_to_contact_xy(px: np.ndarray, py: np.ndarray, vx: np.ndarray, vy: np.ndarray,
+                        radius: np.ndarray) -> np.ndarray:
+    """``workcell_server.vo.time_to_contact`` on the x and y components apart (p: other's position
+    minus own [m], v: own velocity minus other's [m/s]): the same numbers without stacking them."""
+    pp, pv, vv = px * px + py * py, px * vx + py * vy, vx * vx + vy * vy
+    r2 = np.asarray(radius, dtype=np.float64) ** 2
+    disc = pv * pv - vv * (pp - r2)
+    hits = (pv > 0.0) & (disc >= 0.0) & (vv > SPEED_EPS_MPS2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(hits, (pv - np.sqrt(np.maximum(disc, 0.0))) / np.where(hits, vv, 1.0), np.inf)
+    return np.where(pp <= r2, 0.0, t)
+
+
+def _slopes_rows(xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """(R, J-1, C) the slopes ``np.interp`` takes between the knots ``xp`` (R, J) of the values
+    ``fp`` (R, J, C); nan on a segment of no length (never the one a point lies in)."""
+    run = np.diff(xp, axis=1)
+    return np.diff(fp, axis=1) / np.where(run > 0.0, run, np.nan)[:, :, None]
+
+
+def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray, slopes: np.ndarray) -> np.ndarray:
     """``np.interp(x[r], xp[r], fp[r, :, c])`` for every row r and column c, to the last bit.
 
-    x: (R, ...) the points; xp: (R, J) each row's increasing knots; fp: (R, J, C) the values, C
-    columns of them (the way a candidate drives is sampled at the same knots for its x, y and arc
-    length, so the segment each point lies in is found once for all three). Returns (R, ..., C)."""
+    x: (R, ...) the points; xp: (R, J) each row's nondecreasing knots; fp: (R, J, C) the values,
+    C columns of them (the way a candidate drives is sampled at the same knots for its x, y and
+    arc length, so the segment each point lies in is found once for all three); slopes:
+    ``_slopes_rows(xp, fp)``. Returns (R, ..., C)."""
     rows, knots = xp.shape
     j = np.empty(x.shape, dtype=np.intp)  # (R, ...) xp[r, j] <= x < xp[r, j + 1], as np.interp finds it
     for r in range(rows):
@@ -691,11 +712,9 @@ def _interp_rows(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
     base = np.arange(rows).reshape((rows,) + (1,) * (x.ndim - 1))
     i = clamp(j, 0, knots - 2)
     at, at_slope = base * knots + i, base * (knots - 1) + i  # flat indices of the segment's start and slope
-    with np.errstate(divide="ignore", invalid="ignore"):  # a segment of no length is never the one used
-        slopes = np.diff(fp, axis=1) / np.diff(xp, axis=1)[:, :, None]  # (R, J-1, C), np.interp's slopes
-        cols = fp.shape[2]
-        y = (np.take(slopes.reshape(-1, cols), at_slope, axis=0) * (x - np.take(xp, at))[..., None]
-             + np.take(fp.reshape(-1, cols), at, axis=0))
+    cols = fp.shape[2]
+    y = (np.take(slopes.reshape(-1, cols), at_slope, axis=0) * (x - np.take(xp, at))[..., None]
+         + np.take(fp.reshape(-1, cols), at, axis=0))
     below, end = j < 0, j >= knots - 1
     if below.any():
         y[below] = np.broadcast_to(fp[:, 0].reshape(base.shape + (cols,)), y.shape)[below]
