@@ -224,6 +224,7 @@ class SpacetimePlanner:
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
         # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before
         self._ways_kept: dict[str, tuple[float, np.ndarray] | None] = {}
+        self._advised: set[str] = set()  # robots advised in the round before (see _one)
         self._paths: dict[str, tuple[np.ndarray, _Path]] = {}  # robot id -> (its route's points, their _Path)
         # per candidate row (offset-major): its offset [m] and the speed fraction it sets off at
         self._row_offsets = np.repeat(np.array(self.st.offsets_m), self._profiles)
@@ -318,22 +319,28 @@ class SpacetimePlanner:
         path, s0 = self._route(robot, x, y)
         near = self._within_reach(others, pred, fut_x, fut_y, x, y, robot)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
-        # the nominal candidate alone first (the same numbers as its row among all of them): when
-        # it is clear, as on most ticks, the robot is left to its route without the full search
         prep = self._prepare(path, s0, robot, x, y, v)
         field = self._field(pred, near, fut_x, fut_y, sure, robot.radius_m) if near.size else None
-        nx, ny, _ = self._candidates(prep, *divmod(self._nominal, self._profiles))
-        n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
-                                               risk=False, done=self._arrived(nx, ny, robot), field=field)
-        if n_contact[0] == NEVER_S:
-            self._side.pop(robot.id, None)
-            self._ways_kept.pop(robot.id, None)  # released: a later escape is searched afresh
-            return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
-                            subgoal=None, advised_speed_mps=None, valid_until_s=None, **base), nx[0], ny[0]
+        left = Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
+                        subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)  # to its route
+        # the nominal candidate alone first (the same numbers as its row among all of them): when
+        # it is clear, as on most ticks, the robot is left to its route without the full search;
+        # a robot advised in the round before is likely to be again, so it goes to the full search
+        # at once, and is left to its route all the same if the nominal row is clear there
+        advised_before = robot.id in self._advised
+        if not advised_before:
+            nx, ny, _ = self._candidates(prep, *divmod(self._nominal, self._profiles))
+            n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
+                                                   risk=False, done=self._arrived(nx, ny, robot), field=field)
+            if n_contact[0] == NEVER_S:
+                return self._left(robot.id, left, nx[0], ny[0])
         px, py, s_end = self._candidates(prep)  # (K, N) candidate positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
                                                           x, y, self._nominal, done=self._arrived(px, py, robot),
                                                           field=field)
+        if advised_before and contact[self._nominal] == NEVER_S:
+            return self._left(robot.id, left, px[self._nominal], py[self._nominal])
+        self._advised.add(robot.id)
         cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
                           meets_robot=who in pred.ids[pred.n_movers:])  # the robots are the rows after the movers
         best = int(np.argmin(cost))
@@ -361,6 +368,15 @@ class SpacetimePlanner:
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=speed,
                         valid_until_s=t_eff + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
+
+    def _left(self, robot_id: str, decision: Decision, nx: np.ndarray, ny: np.ndarray
+              ) -> tuple[Decision, np.ndarray, np.ndarray]:
+        """A robot whose nominal candidate is clear is left to its route (``decision``, the nominal
+        positions (N,) as its future); what it was advised is forgotten."""
+        self._side.pop(robot_id, None)
+        self._ways_kept.pop(robot_id, None)  # released: a later escape is searched afresh
+        self._advised.discard(robot_id)
+        return decision, nx, ny
 
     def _kept_way(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
                   sure: np.ndarray, x: float, y: float, t_eff: float) -> np.ndarray | None:
