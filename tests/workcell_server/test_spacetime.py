@@ -38,6 +38,21 @@ def test_a_clear_route_is_left_alone() -> None:
     assert not d.triggered and d.subgoal is None and "agv" in d.c_now
 
 
+def test_a_robot_advised_before_is_left_to_its_route_as_a_fresh_one_would_be() -> None:
+    # a robot advised in one round goes straight to the full search in the next; where its
+    # nominal row is clear there, it is left to its route exactly as without that round before
+    head_on = MoverView(id="cart", t_s=0.0, x=3.0, y=0.0, vx=-0.4, vy=0.0, radius_m=0.3)
+    gone = MoverView(id="cart", t_s=0.1, x=5.0, y=6.0, vx=0.3, vy=0.0, radius_m=0.3)
+    p = planner()
+    (first,) = p.decide([robot()], [head_on], 0.0)
+    assert first.triggered and "amr1" in p._advised
+    (d,) = p.decide([robot()], [gone], 0.1)
+    (fresh,) = planner().decide([robot()], [gone], 0.1)
+    assert not d.triggered and d == fresh and "amr1" not in p._advised
+    (again,) = p.decide([robot()], [head_on], 0.2)
+    assert again.triggered and again == planner().decide([robot()], [head_on], 0.2)[0]  # nothing kept
+
+
 def test_yields_to_a_forklift_crossing_on_a_known_route() -> None:
     # the forklift comes down x = 2 and crosses the robot's line at t ~ 4 s, when the robot would be there
     spec = ObstacleSpec(id="fork", radius_m=0.5, speed_mps=0.5, waypoints=((2.0, 2.0), (2.0, -8.0)), route_known=True)
