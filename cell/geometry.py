@@ -21,6 +21,7 @@ __all__ = [
     "clamp",
     "point_segment_distances",
     "points_segment_distances",
+    "segments_points_distances",
     "sensor_angles",
     "time_from_rest_s",
     "unicycle_step",
@@ -113,9 +114,15 @@ def point_segment_distances(point: np.ndarray, segments: np.ndarray) -> np.ndarr
 def points_segment_distances(px: np.ndarray, py: np.ndarray, segments: np.ndarray) -> np.ndarray:
     """Distances [m] from each of P points ``px, py`` ``(P,)`` to each of ``(K, 4)`` segments ->
     ``(P, K)``: :func:`point_segment_distances` for many points at once (a planner's candidates)."""
-    ax, ay = segments[:, 0], segments[:, 1]
-    ex, ey = segments[:, 2] - ax, segments[:, 3] - ay
+    return segments_points_distances(segments, px, py).T
+
+
+def segments_points_distances(segments: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """:func:`points_segment_distances` laid out segments first, ``(K, P)``: the same numbers, and
+    a reduction over the segments (the nearest of them) runs on whole rows of points."""
+    ax, ay = segments[:, 0:1], segments[:, 1:2]  # (K, 1)
+    ex, ey = segments[:, 2:3] - ax, segments[:, 3:4] - ay
     len_sq = ex * ex + ey * ey
-    wx, wy = px[:, None] - ax, py[:, None] - ay
+    wx, wy = px[None, :] - ax, py[None, :] - ay
     u = clamp((wx * ex + wy * ey) / np.where(len_sq > 0.0, len_sq, 1.0), 0.0, 1.0)
     return np.hypot(wx - u * ex, wy - u * ey)

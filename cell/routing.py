@@ -33,7 +33,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import nearest_points
 
-from cell.geometry import points_segment_distances
+from cell.geometry import segments_points_distances
 from cell.scenario import Scenario
 
 if TYPE_CHECKING:  # networkx is imported where a graph is built: most processes never need it
@@ -139,15 +139,15 @@ class Layout:
         near = ((box[:, 0] <= hi_x + cap_m) & (box[:, 2] >= lo_x - cap_m)
                 & (box[:, 1] <= hi_y + cap_m) & (box[:, 3] >= lo_y - cap_m))
         if near.any():
-            np.minimum(out, points_segment_distances(px, py, seg[near]).min(axis=1), out=out)
+            np.minimum(out, segments_points_distances(seg[near], px, py).min(axis=0), out=out)
         for edges, (bx0, by0, bx1, by1) in self._rings:  # inside a machine: 0 (even-odd crossings)
             if bx0 > hi_x or bx1 < lo_x or by0 > hi_y or by1 < lo_y:
                 continue
-            x0, y0, x1, y1 = edges[:, 0], edges[:, 1], edges[:, 2], edges[:, 3]
-            straddle = (y0 > py[:, None]) != (y1 > py[:, None])  # (P, E)
+            x0, y0, x1, y1 = edges[:, 0:1], edges[:, 1:2], edges[:, 2:3], edges[:, 3:4]  # (E, 1)
+            straddle = (y0 > py) != (y1 > py)  # (E, P)
             with np.errstate(divide="ignore", invalid="ignore"):
-                cross_x = x0 + (py[:, None] - y0) * (x1 - x0) / (y1 - y0)
-            inside = (straddle & (px[:, None] < cross_x)).sum(axis=1) % 2 == 1
+                cross_x = x0 + (py - y0) * (x1 - x0) / (y1 - y0)
+            inside = (straddle & (px < cross_x)).sum(axis=0) % 2 == 1
             out[inside] = 0.0
         return out.reshape(x.shape)
 
