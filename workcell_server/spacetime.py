@@ -319,7 +319,6 @@ class SpacetimePlanner:
         path, s0 = self._route(robot, x, y)
         near = self._within_reach(others, pred, fut_x, fut_y, x, y, robot)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
-        prep = self._prepare(path, s0, robot, x, y, v)
         field = self._field(pred, near, fut_x, fut_y, sure, robot.radius_m) if near.size else None
         left = Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
                         subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)  # to its route
@@ -329,12 +328,14 @@ class SpacetimePlanner:
         # at once, and is left to its route all the same if the nominal row is clear there
         advised_before = robot.id in self._advised
         if not advised_before:
-            nx, ny, _ = self._candidates(prep, *divmod(self._nominal, self._profiles))
+            o, f = divmod(self._nominal, self._profiles)
+            nominal = self._prepare(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
+            nx, ny, _ = self._candidates(nominal, 0, 0)
             n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
                                                    risk=False, done=self._arrived(nx, ny, robot), field=field)
             if n_contact[0] == NEVER_S:
                 return self._left(robot.id, left, nx[0], ny[0])
-        px, py, s_end = self._candidates(prep)  # (K, N) candidate positions, (K,) progress
+        px, py, s_end = self._candidates(self._prepare(path, s0, robot, x, y, v))  # (K, N) positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
                                                           x, y, self._nominal, done=self._arrived(px, py, robot),
                                                           field=field)
