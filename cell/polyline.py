@@ -84,6 +84,13 @@ def project(points: np.ndarray, cum: np.ndarray, p: Sequence[float], s_min: floa
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) < 2:
         return 0.0
+    if len(pts) == 2:  # one segment (a straight route): the same numbers in floats, without the arrays
+        (ax, ay), (bx, by) = pts.tolist()
+        ex, ey = bx - ax, by - ay
+        len_sq = ex * ex + ey * ey
+        u = ((float(p[0]) - ax) * ex + (float(p[1]) - ay) * ey) / (len_sq if len_sq > 0.0 else 1.0)
+        s = float(cum[0]) + min(max(u, 0.0), 1.0) * math.sqrt(len_sq)
+        return min(max(s, max(0.0, s_min)), min(float(cum[-1]), s_max))
     a, b = pts[:-1], pts[1:]
     e = b - a
     len_sq = np.einsum("ij,ij->i", e, e)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -51,3 +53,27 @@ def test_points_at_gives_the_same_numbers_as_point_at() -> None:
         s = np.concatenate([rng.uniform(-1.0, cum[-1] + 1.0, 20), cum, [0.0]])
         expected = np.array([point_at(pts, cum, float(x)) for x in s])
         assert np.array_equal(points_at(pts, cum, s), expected), trial
+
+
+def test_a_straight_route_is_projected_as_the_general_formula_does_to_the_last_bit() -> None:
+    """project() of a one-segment polyline takes a path in Python floats: its numbers must stay the
+    vectorized formula's (lockstep runs are compared byte for byte across versions)."""
+    from cell.geometry import clamp
+
+    def general(pts: np.ndarray, cum: np.ndarray, p: tuple, s_min: float, s_max: float) -> float:
+        e = pts[1:] - pts[:-1]
+        len_sq = np.einsum("ij,ij->i", e, e)
+        u = np.einsum("ij,ij->i", np.asarray(p) - pts[:-1], e) / np.where(len_sq > 0.0, len_sq, 1.0)
+        s = clamp(cum[:-1] + clamp(u, 0.0, 1.0) * np.sqrt(len_sq), max(0.0, s_min), min(float(cum[-1]), s_max))
+        return float(s[0])
+
+    rng = np.random.default_rng(3)
+    for k in range(2000):
+        pts = rng.normal(size=(2, 2)) * rng.uniform(0.01, 20.0)
+        if k % 50 == 0:
+            pts[1] = pts[0]  # a route of no length
+        cum = cumulative_length(pts)
+        p = tuple(rng.normal(size=2) * 10.0) if k % 3 else tuple(pts[k % 2])
+        window = (rng.uniform(-1.0, 3.0), rng.uniform(0.0, 10.0)) if k % 4 == 0 else (0.0, math.inf)
+        got, want = project(pts, cum, p, *window), general(pts, cum, p, *window)
+        assert got == want and math.copysign(1.0, got) == math.copysign(1.0, want)
