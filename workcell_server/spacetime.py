@@ -52,7 +52,7 @@ from workcell_server.escape import WALL_SLACK_M, EscapeSearch
 from workcell_server.predict import Prediction, predict_agents
 from workcell_server.routes import RouteManager
 from workcell_server.views import Decision, MoverView, PlanAdvice, RobotView
-from workcell_server.vo import SPEED_EPS_MPS2
+from workcell_server.vo import time_to_contact_xy
 
 NEVER_S = math.inf
 WAY_SAMPLES = 64  # points a candidate's way is sampled at (about 0.1 m apart at 0.5 m/s over 6 s)
@@ -641,9 +641,9 @@ class SpacetimePlanner:
         ox, oy = fut_x[others, -2:], fut_y[others, -2:]  # (A', 2) the others' last two steps
         rvx, rvy = (px[:, -1] - px[:, -2]) / st.step_s, (py[:, -1] - py[:, -2]) / st.step_s  # (K,)
         ovx, ovy = (ox[:, 1] - ox[:, 0]) / st.step_s, (oy[:, 1] - oy[:, 0]) / st.step_s  # (A',)
-        ttc = _time_to_contact_xy(ox[None, :, 1] - px[:, -1, None], oy[None, :, 1] - py[:, -1, None],
-                                  rvx[:, None] - ovx[None, :], rvy[:, None] - ovy[None, :],
-                                  radius_m + pred.radius_m[others] + st.margin_m)  # (K, A')
+        ttc = time_to_contact_xy(ox[None, :, 1] - px[:, -1, None], oy[None, :, 1] - py[:, -1, None],
+                                 rvx[:, None] - ovx[None, :], rvy[:, None] - ovy[None, :],
+                                 radius_m + pred.radius_m[others] + st.margin_m)  # (K, A')
         return clamp(1.0 - ttc.min(axis=1) / st.terminal_s, 0.0, 1.0)
 
     def _cost(self, path: _Path, robot: RobotView, s_end: np.ndarray, near: np.ndarray, contact: np.ndarray,
@@ -692,19 +692,6 @@ def _first(pen: np.ndarray, t: np.ndarray) -> np.ndarray:
     """(..., K) the first time [s] of ``t`` (N,) at which ``pen`` (..., K, N) is positive (inf: never)."""
     hit = pen > 0.0
     return np.where(hit.any(axis=-1), t[np.argmax(hit, axis=-1)], NEVER_S)
-
-
-def _time_to_contact_xy(px: np.ndarray, py: np.ndarray, vx: np.ndarray, vy: np.ndarray,
-                        radius: np.ndarray) -> np.ndarray:
-    """``workcell_server.vo.time_to_contact`` on the x and y components apart (p: other's position
-    minus own [m], v: own velocity minus other's [m/s]): the same numbers without stacking them."""
-    pp, pv, vv = px * px + py * py, px * vx + py * vy, vx * vx + vy * vy
-    r2 = np.asarray(radius, dtype=np.float64) ** 2
-    disc = pv * pv - vv * (pp - r2)
-    hits = (pv > 0.0) & (disc >= 0.0) & (vv > SPEED_EPS_MPS2)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(hits, (pv - np.sqrt(np.maximum(disc, 0.0))) / np.where(hits, vv, 1.0), np.inf)
-    return np.where(pp <= r2, 0.0, t)
 
 
 def _slopes_rows(xp: np.ndarray, fp: np.ndarray) -> np.ndarray:

@@ -69,9 +69,14 @@ def time_to_contact(p: np.ndarray, v_rel: np.ndarray, radius: np.ndarray) -> np.
     Returns:
         Time [s]; 0.0 when already within ``radius``, ``np.inf`` when never.
     """
-    pp = np.einsum("...i,...i->...", p, p)
-    pv = np.einsum("...i,...i->...", p, v_rel)
-    vv = np.einsum("...i,...i->...", v_rel, v_rel)
+    return time_to_contact_xy(p[..., 0], p[..., 1], v_rel[..., 0], v_rel[..., 1], radius)
+
+
+def time_to_contact_xy(px: np.ndarray, py: np.ndarray, vx: np.ndarray, vy: np.ndarray,
+                       radius: np.ndarray) -> np.ndarray:
+    """:func:`time_to_contact` on the x and y components apart (all broadcast together), for a
+    caller that holds them so and need not stack them."""
+    pp, pv, vv = px * px + py * py, px * vx + py * vy, vx * vx + vy * vy
     r2 = np.asarray(radius, dtype=np.float64) ** 2
     disc = pv * pv - vv * (pp - r2)
     hits = (pv > 0.0) & (disc >= 0.0) & (vv > SPEED_EPS_MPS2)

@@ -343,15 +343,3 @@ def test_rows_are_interpolated_as_np_interp_does_each_row() -> None:
         want = np.stack([np.stack([np.interp(x[r], xp[r], fp[r, :, c]) for c in range(3)], -1) for r in range(rows)])
         assert np.array_equal(_interp_rows(x, xp, fp, _slopes_rows(xp, fp)), want)
 
-
-def test_time_to_contact_on_components_is_the_vo_ones() -> None:
-    from workcell_server.spacetime import _time_to_contact_xy
-    from workcell_server.vo import time_to_contact
-
-    rng = np.random.default_rng(9)
-    p, v = rng.normal(size=(40, 7, 2)) * 3.0, rng.normal(size=(40, 7, 2))
-    p[0, 0], v[1, 1], v[2, 2] = 0.1, 0.0, -p[2, 2]  # inside, no relative motion, straight at it
-    radius = rng.uniform(0.2, 1.0, size=7)
-    want = time_to_contact(p, v, radius)
-    assert np.isfinite(want).any() and np.isinf(want).any() and (want == 0.0).any()
-    assert np.array_equal(_time_to_contact_xy(p[..., 0], p[..., 1], v[..., 0], v[..., 1], radius), want)
