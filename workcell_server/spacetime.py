@@ -23,7 +23,7 @@ Why this method: the paper's index sees one step ahead and ignores radii and wal
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
 state-time lattice is more than an aisle needs. Along a known route the question is mostly
 *when* and *on which side*, which a small (offset x speed) sample answers exactly over a few
-seconds, in well under a millisecond per robot.
+seconds, in a millisecond or two per robot (``benchmarks/bench_workcell.py``).
 
     planner = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(), routes, known_routes)
     decisions = planner.decide(robot_views, mover_views, t_effect_s=12.3)
@@ -60,8 +60,8 @@ WAY_SLACK = 2.5  # the ways run on this many lateral offsets beyond the farthest
 KEEP_ON_WAY_M = 0.3  # [m] a robot this close to where its escape way wants it now is still on it
 KEEP_MOVING_MPS = 0.1  # [m/s] ... unless, faster than this, it drives away from where the way goes in the next second
 START_BLEND_M = 1.0  # [m] over this much driving a way moves from the robot onto its offset line
-_LEFT = np.array([-1.0, 1.0])
-_ARANGE_WAY = np.arange(WAY_SAMPLES, dtype=np.float64)
+_LEFT = np.array([-1.0, 1.0])  # a direction (dx, dy) reversed times this is its left normal (-dy, dx)
+_ARANGE_WAY = np.arange(WAY_SAMPLES, dtype=np.float64)  # 0, 1, ... WAY_SAMPLES - 1
 MIN_MITRE = 0.03  # 1 + cos of a corner's turn below which it is taken for a U-turn (no meeting point)
 
 
