@@ -20,7 +20,6 @@ __all__ = [
     "arc_pose",
     "clamp",
     "point_segment_distances",
-    "points_segment_distances",
     "segments_points_distances",
     "sensor_angles",
     "time_from_rest_s",
@@ -111,15 +110,10 @@ def point_segment_distances(point: np.ndarray, segments: np.ndarray) -> np.ndarr
     return np.sqrt(np.einsum("ij,ij->i", d, d))
 
 
-def points_segment_distances(px: np.ndarray, py: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Distances [m] from each of P points ``px, py`` ``(P,)`` to each of ``(K, 4)`` segments ->
-    ``(P, K)``: :func:`point_segment_distances` for many points at once (a planner's candidates)."""
-    return segments_points_distances(segments, px, py).T
-
-
 def segments_points_distances(segments: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
-    """:func:`points_segment_distances` laid out segments first, ``(K, P)``: the same numbers, and
-    a reduction over the segments (the nearest of them) runs on whole rows of points."""
+    """Distances [m] from each of ``(K, 4)`` segments to each of P points ``px, py`` ``(P,)`` ->
+    ``(K, P)``: :func:`point_segment_distances` for many points at once (a planner's candidates),
+    laid out segments first, so that the nearest segment is a reduction over whole rows."""
     ax, ay = segments[:, 0:1], segments[:, 1:2]  # (K, 1)
     ex, ey = segments[:, 2:3] - ax, segments[:, 3:4] - ay
     len_sq = ex * ex + ey * ey

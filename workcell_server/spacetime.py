@@ -42,7 +42,7 @@ import shapely
 from pydantic import BaseModel, ConfigDict, Field
 
 from cell.geometry import clamp
-from cell.polyline import project
+from cell.polyline import cumulative_length, project
 from cell.route_prediction import predict as predict_along_route
 from cell.routing import NoRouteError
 from cell.scenario import ObstacleSpec
@@ -131,8 +131,7 @@ class _Path:
     def slopes(self) -> np.ndarray:
         """(P-1, 2) change of x and y per metre of arc length along each segment (nan on one of no
         length): the slopes ``np.interp`` takes, so that ``at`` gives its numbers exactly."""
-        run = np.diff(self.cum)
-        return np.diff(self.pts, axis=0) / np.where(run > 0.0, run, np.nan)[:, None]
+        return _slopes_rows(self.cum[None, :], self.pts[None])[0]
 
     @cached_property
     def normals(self) -> np.ndarray:
@@ -142,9 +141,9 @@ class _Path:
     @classmethod
     def of(cls, pts: np.ndarray) -> _Path:
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        cum = cumulative_length(pts)
         seg = np.diff(pts, axis=0)
         n = np.hypot(seg[:, 0], seg[:, 1])
-        cum = np.concatenate(([0.0], np.cumsum(n)))  # cell.polyline.cumulative_length's numbers
         dirs = np.where(n[:, None] > 1e-12, seg / np.where(n > 1e-12, n, 1.0)[:, None], 0.0)
         return cls(pts, cum, dirs)
 
@@ -222,9 +221,9 @@ class SpacetimePlanner:
         self._nominal = self._nominal_of(self.st, self._profiles)
         self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
-        # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before
+        # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before,
+        # None where it was advised a candidate: a key for every robot advised in the round before
         self._ways_kept: dict[str, tuple[float, np.ndarray] | None] = {}
-        self._advised: set[str] = set()  # robots advised in the round before (see _one)
         self._paths: dict[str, tuple[np.ndarray, _Path]] = {}  # robot id -> (its route's points, their _Path)
         # per candidate row (offset-major): its offset [m] and the speed fraction it sets off at
         self._row_offsets = np.repeat(np.array(self.st.offsets_m), self._profiles)
@@ -320,13 +319,11 @@ class SpacetimePlanner:
         near = self._within_reach(others, pred, fut_x, fut_y, x, y, robot)
         base = dict(robot_id=robot.id, c_now=c_now, c_next={}, data_age_s=float(pred.age_s[me]), mover_age_s=mover_age)
         field = self._field(pred, near, fut_x, fut_y, sure, robot.radius_m) if near.size else None
-        left = Decision(triggered=False, target_id=None, v_mps=v, omega_radps=float(pred.omega[me]), cost=0.0,
-                        subgoal=None, advised_speed_mps=None, valid_until_s=None, **base)  # to its route
         # the nominal candidate alone first (the same numbers as its row among all of them): when
         # it is clear, as on most ticks, the robot is left to its route without the full search;
         # a robot advised in the round before is likely to be again, so it goes to the full search
         # at once, and is left to its route all the same if the nominal row is clear there
-        advised_before = robot.id in self._advised
+        advised_before = robot.id in self._ways_kept
         if not advised_before:
             o, f = divmod(self._nominal, self._profiles)
             nominal = self._prepare(path, s0, robot, x, y, v, (self.st.offsets_m[o],), (self.st.speed_fracs[f],))
@@ -334,14 +331,13 @@ class SpacetimePlanner:
             n_contact, _, _, _, _ = self._contacts(nx, ny, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
                                                    risk=False, done=self._arrived(nx, ny, robot), field=field)
             if n_contact[0] == NEVER_S:
-                return self._left(robot.id, left, nx[0], ny[0])
+                return self._left(robot.id, base, v, float(pred.omega[me]), nx[0], ny[0])
         px, py, s_end = self._candidates(self._prepare(path, s0, robot, x, y, v))  # (K, N) positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
                                                           x, y, self._nominal, done=self._arrived(px, py, robot),
                                                           field=field)
         if advised_before and contact[self._nominal] == NEVER_S:
-            return self._left(robot.id, left, px[self._nominal], py[self._nominal])
-        self._advised.add(robot.id)
+            return self._left(robot.id, base, v, float(pred.omega[me]), px[self._nominal], py[self._nominal])
         cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
                           meets_robot=who in pred.ids[pred.n_movers:])  # the robots are the rows after the movers
         best = int(np.argmin(cost))
@@ -370,14 +366,14 @@ class SpacetimePlanner:
                         valid_until_s=t_eff + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
 
-    def _left(self, robot_id: str, decision: Decision, nx: np.ndarray, ny: np.ndarray
+    def _left(self, robot_id: str, base: dict, v: float, omega: float, nx: np.ndarray, ny: np.ndarray
               ) -> tuple[Decision, np.ndarray, np.ndarray]:
-        """A robot whose nominal candidate is clear is left to its route (``decision``, the nominal
-        positions (N,) as its future); what it was advised is forgotten."""
+        """A robot whose nominal candidate is clear is left to its route: no advice, its current
+        control, the nominal positions (N,) as its future; what it was advised is forgotten."""
         self._side.pop(robot_id, None)
         self._ways_kept.pop(robot_id, None)  # released: a later escape is searched afresh
-        self._advised.discard(robot_id)
-        return decision, nx, ny
+        return Decision(triggered=False, target_id=None, v_mps=v, omega_radps=omega, cost=0.0, subgoal=None,
+                        advised_speed_mps=None, valid_until_s=None, **base), nx, ny
 
     def _kept_way(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
                   sure: np.ndarray, x: float, y: float, t_eff: float) -> np.ndarray | None:

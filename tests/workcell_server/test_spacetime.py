@@ -45,10 +45,10 @@ def test_a_robot_advised_before_is_left_to_its_route_as_a_fresh_one_would_be() -
     gone = MoverView(id="cart", t_s=0.1, x=5.0, y=6.0, vx=0.3, vy=0.0, radius_m=0.3)
     p = planner()
     (first,) = p.decide([robot()], [head_on], 0.0)
-    assert first.triggered and "amr1" in p._advised
+    assert first.triggered and "amr1" in p._ways_kept  # held as advised in the round before
     (d,) = p.decide([robot()], [gone], 0.1)
     (fresh,) = planner().decide([robot()], [gone], 0.1)
-    assert not d.triggered and d == fresh and "amr1" not in p._advised
+    assert not d.triggered and d == fresh and "amr1" not in p._ways_kept
     (again,) = p.decide([robot()], [head_on], 0.2)
     assert again.triggered and again == planner().decide([robot()], [head_on], 0.2)[0]  # nothing kept
 
