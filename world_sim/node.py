@@ -156,7 +156,10 @@ class WorldNode:
                 return []
             self._workcell_done = max(self._workcell_done, msg.tick)
             self._last_done_wall = now
-            if not self._workcell_live and self.config.workcell and keys.WORKCELL in self._present:
+            if not self._workcell_live and self.config.workcell and keys.WORKCELL in self._present and (
+                    self.config.mode != "lockstep" or msg.tick >= self.world.tick - 1):
+                # lockstep: only once it has caught up; while it works off the ticks it slept
+                # through, waiting for it would stall the run (and leave it out a second time)
                 self._workcell_back("it answers again")
         else:
             return []

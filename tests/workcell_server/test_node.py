@@ -71,6 +71,20 @@ def test_coordination_sends_subgoal_before_tick_done_when_close() -> None:
     assert n.stats()["subgoals_sent"] == {"amr1": 1}
 
 
+def test_a_tick_it_was_left_out_of_is_answered_not_worked() -> None:
+    # after a freeze it works off the frames it slept through: a frame that says the world does not
+    # wait for it gets a bare TickDone (no advice, no search), so it catches up and is let back in
+    n = make(planner=True)
+    n.on_message(keys.sim_key(CELL, "tracks"), track(0, 4.5), 0.0)
+    left_out = tick(0).model_copy(update={"workcell": False})
+    out = n.on_message(keys.sim_key(CELL, "tick"), left_out, 0.0)
+    out += n.on_message(keys.robot_key(CELL, "amr1", "report"), report(0, 3.0), 0.0)
+    assert [type(m) for _, m in out] == [TickDone] and out[0][1].tick == 0 and out[0][1].subgoals == {}
+    assert n.stats()["ticks_left_out"] == 1 and n.stats()["ticks"] == 0
+    out = feed(n, 1, robot_y=3.0, obs_y=4.5)  # back in: the same scene is advised on
+    assert Subgoal in [type(m) for _, m in out] and n.stats()["ticks"] == 1
+
+
 def test_far_apart_sends_nothing() -> None:
     n = make(planner=True)
     out = feed(n, 0, robot_y=0.0, obs_y=100.0)

@@ -137,7 +137,7 @@ def _done(k: int) -> TickDone:
     return TickDone(sender="workcell", t_sim=k * 0.1, tick=k)
 
 
-def test_a_silent_workcell_is_left_out_and_rejoins_from_the_next_tick() -> None:
+def test_a_silent_workcell_is_left_out_and_rejoins_caught_up_from_the_next_tick() -> None:
     n = _running()
     assert tick_of(n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(0), 1.0)).tick == 1  # TickDone 0 now due
     assert idle(n, 0.0, 2.5) == []  # 1.5 s: still waiting (the agent waits for it as well)
@@ -146,7 +146,9 @@ def test_a_silent_workcell_is_left_out_and_rejoins_from_the_next_tick() -> None:
     assert n.workcell_degraded == [{"t_start_s": 0.1, "t_end_s": None, "why": "silent for 2.1 s"}]
     out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(1), 3.15)  # the agent acts alone: the world steps
     assert tick_of(out).tick == 2 and not tick_of(out).workcell
-    n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 3.2)  # it answers again (late)
+    n.on_message(keys.sim_key(CELL, "tick_done"), _done(0), 3.2)  # it answers again, still a tick behind:
+    assert n.workcell_degraded[0]["t_end_s"] is None  # left out while it works off what it missed
+    n.on_message(keys.sim_key(CELL, "tick_done"), _done(1), 3.25)  # caught up: it rejoins
     assert n.workcell_degraded[0]["t_end_s"] == 0.2
     out = n.on_message(keys.robot_key(CELL, "amr1", "cmd"), cmd(2), 3.3)  # tick 2: nothing due of it yet
     t3 = tick_of(out)
