@@ -17,7 +17,9 @@ from where it is, which becomes its route; what a candidate would meet after it 
 the goal does not count where arriving ends the robot's run (``arrival_m``). Where every
 candidate comes inside the margin, an escape search off the route (``workcell_server.escape``:
 a time-expanded grid flood, into a side aisle or back into a bay) gives the way when it finds
-one clear of everyone; the next rounds keep that way while it stays clear and the robot is on it.
+one clear of everyone; the next rounds keep that way while the robot is on it and it stays clear,
+or, when no clear way is found, while it touches nobody and comes inside the margins no sooner
+than the best candidate.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
@@ -349,12 +351,21 @@ class SpacetimePlanner:
         fallback = bool(contact[best] < NEVER_S)
         way = None
         if fallback:  # the escape way of the last round while it is still clear and the robot on it, else a new one
-            way = self._kept_way(robot, pred, near, fut_x, fut_y, sure, x, y, t_eff)
+            kept = self._kept_way(robot, pred, near, fut_x, fut_y, sure, x, y, t_eff)
+            way = kept[0] if kept is not None and kept[1] == NEVER_S else None
             if way is None:
                 way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v)
+            if way is None and kept is not None and kept[2] == NEVER_S and (touch[best] < NEVER_S or
+                                                                           kept[1] >= contact[best]):
+                # no way clear of the margins, but the one it is on still touches nobody and comes
+                # inside them no sooner than the best candidate: held (a robot sent another way
+                # each round, in the squeeze of a vehicle passing, follows none and is hit)
+                way, clear = kept[0], False
+            else:
+                clear = True
         self._ways_kept[robot.id] = None if way is None else (t_eff, np.vstack(([[x, y]], way)))
-        if way is not None:  # off the route, but clear of everyone
-            bx, by, fallback = way[:, 0], way[:, 1], False
+        if way is not None:  # off the route, and clear of everyone (or the least bad way, held)
+            bx, by, fallback = way[:, 0], way[:, 1], not clear
             speed = min(float(math.hypot(bx[0] - x, by[0] - y) / self.st.step_s), robot.max_speed_mps)
             self.escapes[robot.id] = self.escapes.get(robot.id, 0) + 1
         elif offset != 0.0:
@@ -376,10 +387,11 @@ class SpacetimePlanner:
                         advised_speed_mps=None, valid_until_s=None, **base), nx, ny
 
     def _kept_way(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
-                  sure: np.ndarray, x: float, y: float, t_eff: float) -> np.ndarray | None:
+                  sure: np.ndarray, x: float, y: float, t_eff: float) -> tuple[np.ndarray, float, float] | None:
         """The last round's escape way (N, 2) from ``t_eff`` on (its end held), if the robot is on it
         (within KEEP_ON_WAY_M of where it should be now, and not driving away from where the way
-        goes next) and it still keeps every margin; else None.
+        goes next), with when it first comes inside the margins and when it first touches
+        (inf: never); else None.
         (The search from a slightly different start can fail where the way it found still holds, and
         a robot sent another way each round follows none.)"""
         kept = self._ways_kept.get(robot.id)
@@ -394,9 +406,9 @@ class SpacetimePlanner:
         ahead = np.interp(t_eff + 1.0, t, pts[:, 0]) - now[0], np.interp(t_eff + 1.0, t, pts[:, 1]) - now[1]
         if robot.v > KEEP_MOVING_MPS and ahead[0] * math.cos(robot.theta) + ahead[1] * math.sin(robot.theta) < 0.0:
             return None  # it asks a robot under way to go back: a unicycle cannot, so look again
-        first, _, _, _, _ = self._contacts(wx[None], wy[None], pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
-                                           risk=False)
-        return np.stack([wx, wy], -1) if first[0] == NEVER_S else None
+        first, hard, _, _, _ = self._contacts(wx[None], wy[None], pred, near, fut_x, fut_y, sure, robot.radius_m, x, y,
+                                              0, risk=False)
+        return np.stack([wx, wy], -1), float(first[0]), float(hard[0])
 
     def _escape(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
                 sure: np.ndarray, x: float, y: float, v: float) -> np.ndarray | None:

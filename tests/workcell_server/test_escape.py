@@ -120,3 +120,29 @@ def test_goal_distance_goes_round_walls() -> None:
     assert field[s.index(5.0, 1.5)] > math.dist((5.0, 1.5), GOAL) + 3.0  # behind the wall: round its end
     bay = field[s.index(2.1, 1.6)]
     assert bay > math.dist((2.1, 1.6), GOAL) + 0.1  # out of the bay, then down the aisle
+
+
+def test_a_kept_way_inside_the_margin_that_touches_nobody_is_held_when_no_clear_one_is_found(monkeypatch) -> None:
+    """The robot is on its way into the bay when a person stands in the bay: the way now comes
+    inside the margin (the margin of a vehicle of unknown route grows) but touches nobody, no
+    fresh search finds a clear one, and every candidate in the aisle is hit by the cart: the way
+    is held (not another way each round). A person standing where the way waits is touched: not held."""
+    p = planner()
+    cart = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    (d,) = p.decide([robot()], [cart], 0.0)
+    first = np.array(d.plan.xy)  # into the bay to (1.9, 0.85), waits, and out again
+    monkeypatch.setattr(EscapeSearch, "plan", lambda self, *a: None)  # no fresh way is found
+    x, y = first[2]  # where the way wants the robot at t = 0.4 s
+    on_it = RobotView(id="amr1", t_s=0.4, x=float(x), y=float(y), theta=0.0, v=0.4, omega=0.0, goal=GOAL,
+                      max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+    cart = MoverView(id="cart", t_s=0.4, x=-2.0 + 0.8 * 0.4, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    beside = MoverView(id="person", t_s=0.4, x=2.45, y=1.45, vx=0.0, vy=0.0, radius_m=0.2)
+    gap = np.hypot(first[:, 0] - 2.45, first[:, 1] - 1.45).min() - (0.25 + 0.2)
+    assert 0.0 < gap < p.st.margin_m + p.st.spread_max_m  # inside the margin as it grows, no touch
+    (held,) = p.decide([on_it], [cart, beside], 0.4)
+    assert held.triggered and held.fallback  # not clear of the margins: said so
+    assert np.allclose(np.array(held.plan.xy)[1:-2], first[3:])  # ... but the same way, from where it has got to
+    p._ways_kept["amr1"] = (0.0, first)
+    across = MoverView(id="person", t_s=0.4, x=1.9, y=1.2, vx=0.0, vy=0.0, radius_m=0.2)  # where the way waits
+    (other,) = p.decide([on_it], [cart, across], 0.4)
+    assert not np.allclose(np.array(other.plan.xy)[1:-2], first[3:]) and p._ways_kept["amr1"] is None
