@@ -123,7 +123,7 @@ class WorkcellNode:
         self.episodes = EpisodeGrouper()  # intervention episodes of the subgoals sent
         self._triggered: dict[str, bool] = {}
         self.ticks = 0
-        self.skipped = 0  # lockstep ticks it was left out of: answered, not worked
+        self.left_out = 0  # lockstep ticks it was left out of: answered, not worked
         self.refused = 0  # impossible messages: a track under a robot's id, a tick jump, a stamp from the future
         self.age_sum_s = 0.0
         self.age_max_s = 0.0
@@ -222,7 +222,7 @@ class WorkcellNode:
         if self.config.mode == "lockstep" and not tick.workcell:
             # left out (it was frozen or late): nobody waits for this tick's advice, so it only
             # says it is done; it works off the ticks it missed at once and rejoins caught up
-            self.skipped += 1
+            self.left_out += 1
             return [(self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
                                            tick=tick.tick))]
         self.ticks += 1
@@ -402,7 +402,7 @@ class WorkcellNode:
             total = total.merge(link.stats)
         return {
             "ticks": self.ticks,
-            "ticks_left_out": self.skipped,
+            "ticks_left_out": self.left_out,
             "last_tick": self._tick.tick if self._tick is not None else None,
             "world_gone": self.world_gone,  # it ended because the world went away (not on the final tick)
             "tick_reanchors": self._ticks.reanchors,  # times it took the world's stream over a stray first tick

@@ -38,6 +38,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import shapely
@@ -102,6 +103,15 @@ class SpacetimeConfig(BaseModel):
     send_plan: bool = True  # send the chosen candidate as a time-stamped plan with the subgoal
     escape: bool = True  # where every candidate comes inside the margin, try the escape search
     escape_wall_margin_m: float = Field(0.15, ge=0.0)  # [m] its way keeps this from walls and machines
+
+
+class _Kept(NamedTuple):
+    """The escape way of the round before, from now on (N, 2), and when it first comes inside the
+    margins and first touches [s] (inf: never)."""
+
+    way: np.ndarray
+    first: float
+    hard: float
 
 
 @dataclass(frozen=True)
@@ -349,20 +359,18 @@ class SpacetimePlanner:
         speed = self._start_fracs[f] * robot.max_speed_mps
         offset = self.st.offsets_m[o]
         fallback = bool(contact[best] < NEVER_S)
-        way = None
+        way, clear = None, True
         if fallback:  # the escape way of the last round while it is still clear and the robot on it, else a new one
             kept = self._kept_way(robot, pred, near, fut_x, fut_y, sure, x, y, t_eff)
-            way = kept[0] if kept is not None and kept[1] == NEVER_S else None
+            way = kept.way if kept is not None and kept.first == NEVER_S else None
             if way is None:
                 way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v)
-            if way is None and kept is not None and kept[2] == NEVER_S and (touch[best] < NEVER_S or
-                                                                           kept[1] >= contact[best]):
+            if way is None and kept is not None and kept.hard == NEVER_S and (touch[best] < NEVER_S or
+                                                                             kept.first >= contact[best]):
                 # no way clear of the margins, but the one it is on still touches nobody and comes
                 # inside them no sooner than the best candidate: held (a robot sent another way
                 # each round, in the squeeze of a vehicle passing, follows none and is hit)
-                way, clear = kept[0], False
-            else:
-                clear = True
+                way, clear = kept.way, False
         self._ways_kept[robot.id] = None if way is None else (t_eff, np.vstack(([[x, y]], way)))
         if way is not None:  # off the route, and clear of everyone (or the least bad way, held)
             bx, by, fallback = way[:, 0], way[:, 1], not clear
@@ -387,7 +395,7 @@ class SpacetimePlanner:
                         advised_speed_mps=None, valid_until_s=None, **base), nx, ny
 
     def _kept_way(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
-                  sure: np.ndarray, x: float, y: float, t_eff: float) -> tuple[np.ndarray, float, float] | None:
+                  sure: np.ndarray, x: float, y: float, t_eff: float) -> _Kept | None:
         """The last round's escape way (N, 2) from ``t_eff`` on (its end held), if the robot is on it
         (within KEEP_ON_WAY_M of where it should be now, and not driving away from where the way
         goes next), with when it first comes inside the margins and when it first touches
@@ -408,7 +416,7 @@ class SpacetimePlanner:
             return None  # it asks a robot under way to go back: a unicycle cannot, so look again
         first, hard, _, _, _ = self._contacts(wx[None], wy[None], pred, near, fut_x, fut_y, sure, robot.radius_m, x, y,
                                               0, risk=False)
-        return np.stack([wx, wy], -1), float(first[0]), float(hard[0])
+        return _Kept(np.stack([wx, wy], -1), float(first[0]), float(hard[0]))
 
     def _escape(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
                 sure: np.ndarray, x: float, y: float, v: float) -> np.ndarray | None:
