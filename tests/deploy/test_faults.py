@@ -17,11 +17,10 @@ from tests.support import first_difference, wait_for
 FREEZE_S = 5.0  # [s] the fault: how long the process is stopped
 
 
-def _run(procs, hub, out, freeze: str | None, mode: str = "lockstep",
-         freeze_s: float = FREEZE_S) -> tuple[dict[str, int], dict, bytes]:
-    """table1's three processes (real time at --speed 2), with a ``freeze_s`` SIGSTOP of ``freeze``
-    once the world has sent tick 30 (lockstep) or 20 (real time); the exit codes, world.json and
-    the trajectory."""
+def _run(procs, hub, out, freeze: str | None, mode: str = "lockstep") -> tuple[dict[str, int], dict, bytes]:
+    """table1's three processes (real time at --speed 2), with a 5 s SIGSTOP of ``freeze`` once
+    the world has sent tick 30 (lockstep) or 20 (real time); the exit codes, world.json and the
+    trajectory."""
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
     common = ["--connect", hub.endpoint, "--mode", mode, "--out", str(out)]
     speed = ["--speed", "2"] if mode == "realtime" else []
@@ -32,7 +31,7 @@ def _run(procs, hub, out, freeze: str | None, mode: str = "lockstep",
         at = 30 if mode == "lockstep" else 20
         wait_for(ticks, lambda item: decode(item[1]).tick >= at, timeout=60)
         p[freeze].send_signal(signal.SIGSTOP)
-        time.sleep(freeze_s)  # the fault itself lasts this long
+        time.sleep(FREEZE_S)  # the fault itself lasts this long
         p[freeze].send_signal(signal.SIGCONT)
     p["world"].communicate(timeout=90 if mode == "lockstep" else 120)
     for name in ("agent", "workcell"):
@@ -53,23 +52,49 @@ def test_a_frozen_agent_or_world_changes_nothing_in_lockstep(procs, hub, tmp_pat
     assert diff is None, diff
 
 
-@pytest.mark.parametrize("freeze_s", [FREEZE_S, 2.3])
-def test_a_frozen_workcell_is_left_out_and_rejoins_once_caught_up(procs, hub, tmp_path, freeze_s) -> None:
-    """Left out after 2 s of silence. 5 s: the run is over before it wakes, unless the machine is
-    slow; 2.3 s: it wakes mid-run, answers the frames it slept through without working them, and
-    is let back in once caught up. Either way one interval: a workcell still working off its
-    backlog is not waited for, so it is never left out a second time."""
-    codes, stats, traj = _run(procs, hub, tmp_path / "frozen", "workcell", freeze_s=freeze_s)
+def test_a_frozen_workcell_is_left_out_and_rejoins(procs, hub, tmp_path) -> None:
+    codes, stats, traj = _run(procs, hub, tmp_path / "frozen", "workcell")
     assert codes["world"] in (0, 3, 4) and stats["failure"] is None
+    # one interval: the run ends before it wakes, or (a slow machine) it wakes, works off what it
+    # missed without being waited for (next test) and rejoins; it is never left out twice
     (interval,) = stats["workcell_degraded"]
     # stopped once tick 30 (t = 3.0 s) is seen: a lockstep tick takes a few ms, so under load the
     # world may be a few ticks further when the stop lands
     assert interval["why"].startswith("silent for") and 2.9 <= interval["t_start_s"] <= 3.5, interval
     assert traj.count(b"\n") > 200  # the whole run is there
-    wc = json.loads((tmp_path / "frozen" / "workcell.json").read_text())
-    if freeze_s < FREEZE_S:  # back before the end: it skipped what it missed and advised again
-        assert interval["t_end_s"] is not None and wc["ticks_left_out"] > 0, (interval, wc["ticks_left_out"])
-        assert wc["ticks"] + wc["ticks_left_out"] <= stats["ticks"]
+
+
+def test_a_thawed_workcell_works_off_what_it_missed_unwaited_and_rejoins_caught_up(procs, hub, tmp_path) -> None:
+    """Frozen until the world has left it out and stepped 10 ticks without it; then the world is
+    held while it thaws, so it wakes mid-run whatever the machine's speed. It answers the frames
+    it missed without working them (ticks_left_out), is let back in once caught up, and advises
+    again: one interval, ended."""
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    done = hub.queue(keys.sim_key("cell1", "tick_done"))
+    out = tmp_path / "thawed"
+    common = ["--connect", hub.endpoint, "--mode", "lockstep", "--out", str(out)]
+    p = {"world": procs.start("-m", "world_sim", "table1", *common),
+         "agent": procs.start("-m", "robot_agent", "table1", *common),
+         "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
+    wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
+    p["workcell"].send_signal(signal.SIGSTOP)
+    _, left = wait_for(ticks, lambda item: not decode(item[1]).workcell, timeout=30)  # left out after 2 s
+    k = decode(left).tick + 10
+    wait_for(ticks, lambda item: decode(item[1]).tick >= k, timeout=30)  # ... and 10 ticks on without it
+    p["world"].send_signal(signal.SIGSTOP)
+    p["workcell"].send_signal(signal.SIGCONT)
+    wait_for(done, lambda item: decode(item[1]).tick >= k, timeout=30)  # it has worked off the frames it missed
+    p["world"].send_signal(signal.SIGCONT)
+    p["world"].communicate(timeout=90)
+    for name in ("agent", "workcell"):
+        p[name].communicate(timeout=20)
+    assert p["world"].returncode in (0, 3, 4)
+    stats = json.loads((out / "world.json").read_text())
+    (interval,) = stats["workcell_degraded"]
+    assert interval["why"].startswith("silent for") and interval["t_end_s"] is not None, interval
+    wc = json.loads((out / "workcell.json").read_text())
+    assert wc["ticks_left_out"] >= 10 and wc["ticks"] > 40, (wc["ticks"], wc["ticks_left_out"])  # back, advising
+    assert wc["ticks"] + wc["ticks_left_out"] <= stats["ticks"]
 
 
 @pytest.mark.parametrize("frozen", ["world", "workcell"])
