@@ -223,8 +223,7 @@ class WorkcellNode:
             # left out (it was frozen or late): nobody waits for this tick's advice, so it only
             # says it is done; it works off the ticks it missed at once and rejoins caught up
             self.left_out += 1
-            return [(self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
-                                           tick=tick.tick))]
+            return [self._done(t, tick.tick, [])]
         self.ticks += 1
         link_now = t if self.config.mode == "lockstep" else now
         for rid, link in self._uplinks.items():
@@ -246,14 +245,17 @@ class WorkcellNode:
             out += self._guide(t, tick, {m.robot_id for _, m in out if isinstance(m, Subgoal)})
         if self.dispatcher is not None and self._robots:
             out += self._dispatch(t, tick)
+        out.append(self._done(t, tick.tick, out))
+        return out
+
+    def _done(self, t: float, k: int, sent: list[tuple[str, Message]]) -> tuple[str, Message]:
+        """The TickDone of tick ``k``, saying how many subgoals, routes and tasks it ``sent`` each robot."""
         counts: dict[type, dict[str, int]] = {Subgoal: {}, Route: {}, Task: {}}
-        for _, m in out:
+        for _, m in sent:
             per = counts[type(m)]
             per[m.robot_id] = per.get(m.robot_id, 0) + 1
-        out.append((self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(),
-                                          tick=tick.tick, subgoals=counts[Subgoal], routes=counts[Route],
-                                          tasks=counts[Task])))
-        return out
+        return (self.k_done, TickDone(sender=self.sender, seq=self._next_seq(), t_sim=t, t_wall=self._wall(), tick=k,
+                                      subgoals=counts[Subgoal], routes=counts[Route], tasks=counts[Task]))
 
     def _dispatch(self, t: float, tick: Tick) -> list[tuple[str, Message]]:
         """The robots' next legs of work (new and not yet held ones) as Task messages."""

@@ -17,27 +17,36 @@ from tests.support import first_difference, wait_for
 FREEZE_S = 5.0  # [s] the fault: how long the process is stopped
 
 
-def _run(procs, hub, out, freeze: str | None, mode: str = "lockstep") -> tuple[dict[str, int], dict, bytes]:
-    """table1's three processes (real time at --speed 2), with a 5 s SIGSTOP of ``freeze`` once
-    the world has sent tick 30 (lockstep) or 20 (real time); the exit codes, world.json and the
-    trajectory."""
-    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+def _start(procs, hub, out, mode: str = "lockstep") -> dict:
+    """table1's three processes over the hub (real time at --speed 2), writing into ``out``."""
     common = ["--connect", hub.endpoint, "--mode", mode, "--out", str(out)]
     speed = ["--speed", "2"] if mode == "realtime" else []
-    p = {"world": procs.start("-m", "world_sim", "table1", *speed, *common),
-         "agent": procs.start("-m", "robot_agent", "table1", *common),
-         "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
+    return {"world": procs.start("-m", "world_sim", "table1", *speed, *common),
+            "agent": procs.start("-m", "robot_agent", "table1", *common),
+            "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
+
+
+def _finish(p: dict, out, mode: str = "lockstep") -> tuple[dict[str, int], dict, bytes]:
+    """Wait for the world, then the others; the exit codes, world.json and the trajectory."""
+    p["world"].communicate(timeout=90 if mode == "lockstep" else 120)
+    for name in ("agent", "workcell"):
+        p[name].communicate(timeout=20)
+    stats = json.loads((out / "world.json").read_text())
+    return {k: v.returncode for k, v in p.items()}, stats, (out / "trajectory.csv").read_bytes()
+
+
+def _run(procs, hub, out, freeze: str | None, mode: str = "lockstep") -> tuple[dict[str, int], dict, bytes]:
+    """table1's three processes, with a 5 s SIGSTOP of ``freeze`` once the world has sent tick 30
+    (lockstep) or 20 (real time); the exit codes, world.json and the trajectory."""
+    ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    p = _start(procs, hub, out, mode)
     if freeze is not None:
         at = 30 if mode == "lockstep" else 20
         wait_for(ticks, lambda item: decode(item[1]).tick >= at, timeout=60)
         p[freeze].send_signal(signal.SIGSTOP)
         time.sleep(FREEZE_S)  # the fault itself lasts this long
         p[freeze].send_signal(signal.SIGCONT)
-    p["world"].communicate(timeout=90 if mode == "lockstep" else 120)
-    for name in ("agent", "workcell"):
-        p[name].communicate(timeout=20)
-    stats = json.loads((out / "world.json").read_text())
-    return {k: v.returncode for k, v in p.items()}, stats, (out / "trajectory.csv").read_bytes()
+    return _finish(p, out, mode)
 
 
 @pytest.mark.parametrize("frozen", ["agent", "world"])
@@ -72,10 +81,7 @@ def test_a_thawed_workcell_works_off_what_it_missed_unwaited_and_rejoins_caught_
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
     done = hub.queue(keys.sim_key("cell1", "tick_done"))
     out = tmp_path / "thawed"
-    common = ["--connect", hub.endpoint, "--mode", "lockstep", "--out", str(out)]
-    p = {"world": procs.start("-m", "world_sim", "table1", *common),
-         "agent": procs.start("-m", "robot_agent", "table1", *common),
-         "workcell": procs.start("-m", "workcell_server", "--cell-file", "table1", *common)}
+    p = _start(procs, hub, out)
     wait_for(ticks, lambda item: decode(item[1]).tick >= 30, timeout=60)
     p["workcell"].send_signal(signal.SIGSTOP)
     _, left = wait_for(ticks, lambda item: not decode(item[1]).workcell, timeout=30)  # left out after 2 s
@@ -85,11 +91,8 @@ def test_a_thawed_workcell_works_off_what_it_missed_unwaited_and_rejoins_caught_
     p["workcell"].send_signal(signal.SIGCONT)
     wait_for(done, lambda item: decode(item[1]).tick >= k, timeout=30)  # it has worked off the frames it missed
     p["world"].send_signal(signal.SIGCONT)
-    p["world"].communicate(timeout=90)
-    for name in ("agent", "workcell"):
-        p[name].communicate(timeout=20)
-    assert p["world"].returncode in (0, 3, 4)
-    stats = json.loads((out / "world.json").read_text())
+    codes, stats, _ = _finish(p, out)
+    assert codes["world"] in (0, 3, 4)
     (interval,) = stats["workcell_degraded"]
     assert interval["why"].startswith("silent for") and interval["t_end_s"] is not None, interval
     wc = json.loads((out / "workcell.json").read_text())

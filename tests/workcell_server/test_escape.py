@@ -30,6 +30,18 @@ def robot(x: float = 1.0, v: float = 0.4) -> RobotView:
                      max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
 
 
+def on_way(way: np.ndarray, t: float, dx: float = 0.0, theta: float = 0.0) -> RobotView:
+    """The robot where ``way`` (a plan's points, 0.2 s apart from t = 0) wants it at ``t`` (+ ``dx``), under way."""
+    x, y = way[round(t / 0.2)]
+    return RobotView(id="amr1", t_s=t, x=float(x) + dx, y=float(y), theta=theta, v=0.4, omega=0.0, goal=GOAL,
+                     max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+
+
+def cart_at(t: float) -> MoverView:
+    """The cart coming up the aisle behind the robot, as tracked at ``t``."""
+    return MoverView(id="cart", t_s=t, x=-2.0 + 0.8 * t, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+
+
 def planner(**config: object) -> SpacetimePlanner:
     routes = RouteManager(AISLE)
     routes.update(0.0, [RobotSituation(id="amr1", t_s=0.0, x=1.0, y=0.0, goal=GOAL, radius_m=0.25,
@@ -69,24 +81,18 @@ def test_the_way_found_is_kept_while_it_holds_and_the_robot_is_on_it(monkeypatch
     plan = EscapeSearch.plan
     monkeypatch.setattr(EscapeSearch, "plan", lambda self, *a: searches.append(1) or plan(self, *a))
 
-    def at(t: float, dx: float = 0.0, theta: float = 0.0) -> RobotView:  # where the way wanted the robot at t (+ dx)
-        x, y = first[round(t / 0.2)]
-        return RobotView(id="amr1", t_s=t, x=float(x) + dx, y=float(y), theta=theta, v=0.4, omega=0.0, goal=GOAL,
-                         max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
-
-    later = MoverView(id="cart", t_s=0.4, x=-2.0 + 0.8 * 0.4, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
-    (d2,) = p.decide([at(0.4)], [later], 0.4)
+    later = cart_at(0.4)
+    (d2,) = p.decide([on_way(first, 0.4)], [later], 0.4)
     assert not searches and p.escapes == {"amr1": 2} and not d2.fallback  # the same way, not a new search
     assert np.allclose(np.array(d2.plan.xy)[1:-2], first[3:])  # ... from where it has got to by now
-    cart3 = MoverView(id="cart", t_s=0.6, x=-2.0 + 0.8 * 0.6, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
-    (d3,) = p.decide([at(0.6, dx=-0.4)], [cart3], 0.6)
+    (d3,) = p.decide([on_way(first, 0.6, dx=-0.4)], [cart_at(0.6)], 0.6)
     assert d3.triggered and searches  # off the way by 0.4 m: it is searched afresh
     p._ways_kept["amr1"] = (0.0, np.array(first))  # the first way again, for a robot on it ...
     searches.clear()
-    p.decide([at(0.4, theta=math.pi)], [later], 0.4)
+    p.decide([on_way(first, 0.4, theta=math.pi)], [later], 0.4)
     assert searches  # ... but driving away from where it goes (a unicycle cannot go back at once)
     gone = MoverView(id="cart", t_s=0.6, x=11.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)  # far ahead, going away
-    (d4,) = p.decide([at(0.6)], [gone], 0.6)
+    (d4,) = p.decide([on_way(first, 0.6)], [gone], 0.6)
     assert not d4.triggered and "amr1" not in p._ways_kept  # released: no old way to come back to later
 
 
@@ -128,14 +134,10 @@ def test_a_kept_way_inside_the_margin_that_touches_nobody_is_held_when_no_clear_
     fresh search finds a clear one, and every candidate in the aisle is hit by the cart: the way
     is held (not another way each round). A person standing where the way waits is touched: not held."""
     p = planner()
-    cart = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
-    (d,) = p.decide([robot()], [cart], 0.0)
+    (d,) = p.decide([robot()], [cart_at(0.0)], 0.0)
     first = np.array(d.plan.xy)  # into the bay to (1.9, 0.85), waits, and out again
     monkeypatch.setattr(EscapeSearch, "plan", lambda self, *a: None)  # no fresh way is found
-    x, y = first[2]  # where the way wants the robot at t = 0.4 s
-    on_it = RobotView(id="amr1", t_s=0.4, x=float(x), y=float(y), theta=0.0, v=0.4, omega=0.0, goal=GOAL,
-                      max_speed_mps=0.4, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
-    cart = MoverView(id="cart", t_s=0.4, x=-2.0 + 0.8 * 0.4, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    on_it, cart = on_way(first, 0.4), cart_at(0.4)
     beside = MoverView(id="person", t_s=0.4, x=2.45, y=1.45, vx=0.0, vy=0.0, radius_m=0.2)
     gap = np.hypot(first[:, 0] - 2.45, first[:, 1] - 1.45).min() - (0.25 + 0.2)
     assert 0.0 < gap < p.st.margin_m + p.st.spread_max_m  # inside the margin as it grows, no touch
