@@ -22,8 +22,24 @@ def test_look_ahead_point_then_the_goal_on_the_last_leg() -> None:
     assert (tx, ty) == pytest.approx((3.0, 2.0)) and left == pytest.approx(f.length_m - 0.9)
     (tx, ty), _ = f.target(3.0, 2.5)  # the look-ahead turns the first corner
     assert (tx, ty) == pytest.approx((3.5, 3.0))
-    (tx, ty), left = f.target(5.5, 3.0)  # past the last corner within the look-ahead: the goal itself
-    assert (tx, ty) == (6.0, 7.0) and left == pytest.approx(4.5)
+    (tx, ty), left = f.target(5.5, 3.0)  # the look-ahead turns the last corner: a point on the last leg
+    assert (tx, ty) == pytest.approx((6.0, 3.5)) and left == pytest.approx(4.5)
+    f.target(6.0, 5.0)
+    (tx, ty), left = f.target(6.0, 6.2)  # the goal within the look-ahead: the goal itself
+    assert (tx, ty) == (6.0, 7.0) and left == pytest.approx(0.8)
+
+
+def test_the_last_corner_is_not_cut_towards_the_goal() -> None:
+    # a machine's corner 0.8 m inside the last bend: from 1 m before the bend the straight line to
+    # the goal runs over it (fms 264: the robot steered at its goal from a look-ahead before the
+    # last bend, ground along the corner of a machine and touched it)
+    f = RouteFollower(1, L_ROUTE, 0.0, lookahead_m=1.2)
+    corner = np.array([5.2, 3.8])
+    for x, y in ((3.0, 1.5), (3.0, 3.0), (4.0, 3.0), (4.5, 3.0), (5.0, 3.0), (5.5, 3.0)):
+        (tx, ty), _ = f.target(x, y)
+        a, b = np.array([x, y]), np.array([tx, ty])
+        u = np.clip(np.dot(corner - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+        assert np.hypot(*(a + u * (b - a) - corner)) >= 0.5 - 1e-9, (x, y)
 
 
 def test_a_robot_beside_the_route_end_still_has_the_way_to_its_goal_left() -> None:
