@@ -4,8 +4,8 @@ The workcell sends a route through the aisles (``protocol.messages.Route``); the
 newest version and, every tick, projects its position onto the route within a window around its
 last progress (so a route that passes the same place twice is not confused) and steers at the
 point ``lookahead_m`` further along, on the last leg too (steering at the goal from a look-ahead
-before the last corner would cut that corner, where a machine may stand); once the goal is within
-the look-ahead, it steers at the goal itself, exactly as without a route. The sonar avoidance stays in charge of safety; this only
+before the last corner would cut that corner, where a machine may stand), and at the goal itself
+once it is within the look-ahead. The sonar avoidance stays in charge of safety; this only
 replaces the direction to the target. Pure numpy, no bus.
 
     f = RouteFollower.of(route_msg, lookahead_m=1.2)
@@ -64,6 +64,4 @@ class RouteFollower:
         # never less than the straight line: a robot pushed off the route beside its end projects
         # onto the end, and a goal law fed 0 m would stop it short of the goal for good
         remaining = max(self.length_m - self.s_m, float(np.hypot(goal[0] - x, goal[1] - y)))
-        if ahead >= self.length_m:
-            return goal, remaining
-        return point_at(self.waypoints, self.cum, ahead), remaining
+        return point_at(self.waypoints, self.cum, ahead), remaining  # the goal itself from the end on

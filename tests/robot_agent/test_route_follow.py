@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from cell.geometry import point_segment_distances
 from protocol import keys
 from protocol.link import LinkImpairment
 from protocol.messages import RobotReport, Route, TickDone, VelocityCommand
@@ -37,9 +38,8 @@ def test_the_last_corner_is_not_cut_towards_the_goal() -> None:
     corner = np.array([5.2, 3.8])
     for x, y in ((3.0, 1.5), (3.0, 3.0), (4.0, 3.0), (4.5, 3.0), (5.0, 3.0), (5.5, 3.0)):
         (tx, ty), _ = f.target(x, y)
-        a, b = np.array([x, y]), np.array([tx, ty])
-        u = np.clip(np.dot(corner - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
-        assert np.hypot(*(a + u * (b - a) - corner)) >= 0.5 - 1e-9, (x, y)
+        steered = np.array([[x, y, tx, ty]])  # the line from the robot to the point it steers at
+        assert point_segment_distances(corner, steered)[0] >= 0.5 - 1e-9, (x, y)
 
 
 def test_a_robot_beside_the_route_end_still_has_the_way_to_its_goal_left() -> None:
