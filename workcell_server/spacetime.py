@@ -38,7 +38,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import numpy as np
 import shapely
@@ -101,6 +101,12 @@ class SpacetimeConfig(BaseModel):
     w_terminal: float = Field(10.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
     off_route_m: float = Field(0.6, gt=0.0)  # [m] farther off its route, a robot's candidates start a fresh one
     send_plan: bool = True  # send the chosen candidate as a time-stamped plan with the subgoal
+    # where a plan starts: at the next tick, from the reports moved on to it, the robot reading the
+    # plan at its own time once it arrives ("next_tick"); or at its expected arrival over the link,
+    # from the reports moved on that much further ("arrival"). Its validity runs from the arrival
+    # either way. The arc a report is moved on along is the worse guess the longer it is: over a
+    # 200 ms link, about 0.5 s to the arrival against 0.3 s to the next tick
+    plan_from: Literal["next_tick", "arrival"] = "next_tick"
     escape: bool = True  # where every candidate comes inside the margin, try the escape search
     escape_wall_margin_m: float = Field(0.15, ge=0.0)  # [m] its way keeps this from walls and machines
 
@@ -241,8 +247,11 @@ class SpacetimePlanner:
         self._row_offsets = np.repeat(np.array(self.st.offsets_m), self._profiles)
         self._row_fracs = np.tile(np.array(self._start_fracs), len(self.st.offsets_m))
 
-    def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float) -> list[Decision]:
-        """One planning round; one Decision per robot, in input order."""
+    def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float,
+               valid_from_s: float | None = None) -> list[Decision]:
+        """One planning round; one Decision per robot, in input order: plans from ``t_effect_s``,
+        valid for ``valid_s`` from ``valid_from_s`` (default: ``t_effect_s``)."""
+        t_valid = t_effect_s if valid_from_s is None else valid_from_s
         if not robots:
             return []
         pred = predict_agents(robots, movers, t_effect_s)
@@ -253,7 +262,7 @@ class SpacetimePlanner:
         sure = np.array([pred.ids[j] in self.known for j in range(len(pred.ids))], dtype=bool)
         out: dict[int, Decision] = {}
         for k in sorted(range(len(robots)), key=lambda i: robots[i].id):
-            decision, cx, cy = self._one(k, robots[k], pred, fut_x, fut_y, sure, t_effect_s)
+            decision, cx, cy = self._one(k, robots[k], pred, fut_x, fut_y, sure, t_effect_s, t_valid)
             me = int(pred.robot_rows[k])
             fut_x[me], fut_y[me], sure[me] = cx, cy, True
             out[k] = decision
@@ -319,7 +328,7 @@ class SpacetimePlanner:
         return path, s0
 
     def _one(self, k: int, robot: RobotView, pred: Prediction, fut_x: np.ndarray, fut_y: np.ndarray,
-             sure: np.ndarray, t_eff: float) -> tuple[Decision, np.ndarray, np.ndarray]:
+             sure: np.ndarray, t_eff: float, t_valid: float) -> tuple[Decision, np.ndarray, np.ndarray]:
         """Robot ``k``'s decision and the positions (N,) it will follow: the chosen candidate's,
         or the nominal one's when it is left to its route."""
         me = int(pred.robot_rows[k])
@@ -382,7 +391,7 @@ class SpacetimePlanner:
         plan = self._plan(bx, by, x, y, t_eff) if self.st.send_plan else None
         return Decision(triggered=True, target_id=who, v_mps=speed, omega_radps=0.0,
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=speed,
-                        valid_until_s=t_eff + self.st.valid_s, fallback=fallback, plan=plan,
+                        valid_until_s=t_valid + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
 
     def _left(self, robot_id: str, base: dict, v: float, omega: float, nx: np.ndarray, ny: np.ndarray

@@ -42,7 +42,14 @@ class StrategyPlanner:
                 out[rid] = out.get(rid, 0) + n
         return out
 
-    def decide(self, robots, movers, t_effect_s, dt_s):
+    @property
+    def plans_from_next_tick(self) -> bool:
+        """Whether its advice is a time-stamped plan that starts at the next tick (read at the robot's
+        own time), not at its expected arrival (``SpacetimeConfig.plan_from``)."""
+        return self.strategy == "spacetime" and self.spacetime.send_plan and self.spacetime.plan_from == "next_tick"
+
+    def decide(self, robots, movers, t_effect_s, dt_s, valid_from_s=None):
+        """One round: advice from ``t_effect_s``; a space-time plan valid from ``valid_from_s``."""
         planner = self._planners.get(dt_s)
         if planner is None:
             if self.strategy == "paper":
@@ -53,4 +60,6 @@ class StrategyPlanner:
                 planner = SpacetimePlanner(self.config, dt_s, self.spacetime, self.routes, self.known_routes,
                                            self.arrival_m)
             self._planners[dt_s] = planner
+        if isinstance(planner, SpacetimePlanner):
+            return planner.decide(robots, movers, t_effect_s, valid_from_s)
         return planner.decide(robots, movers, t_effect_s)

@@ -11,6 +11,7 @@ from protocol.link import LinkImpairment
 from protocol.messages import ObstacleTracks, RobotReport, Subgoal, Tick, TickDone
 from workcell_server.config import load_workcell_config
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig
+from workcell_server.spacetime import SpacetimeConfig
 from workcell_server.strategy import StrategyPlanner
 
 CELL = "c"
@@ -99,6 +100,29 @@ def test_uplink_delay_ages_the_data_and_pushes_effect_time() -> None:
     assert stats["data_age_s"]["max"] >= 0.3 - 1e-9
     assert n.effect_time(1.0, 0.1) >= 1.3 - 1e-9
     assert stats["uplink"]["sent"] == 10 and stats["uplink"]["delivered"] <= 7
+
+
+@pytest.mark.parametrize("plan_from", ["next_tick", "arrival"])
+def test_a_plan_over_a_slow_uplink_starts_at_the_next_tick_and_is_valid_from_its_arrival(plan_from: str) -> None:
+    # a report 0.3 s old: a plan from the next tick moves it on 0.4 s along its arc, one from the
+    # expected arrival (0.3 s on) 0.6 s; the robot reads either at its own time, and both are
+    # valid for as long after the arrival
+    cfg = WorkcellNodeConfig(cell=CELL, uplink=LinkImpairment(latency_ms=300))
+    st = SpacetimeConfig(plan_from=plan_from)
+    n = WorkcellNode(cfg, StrategyPlanner(load_workcell_config(), spacetime=st))
+    sent = []
+    for k in range(12):  # head-on, 1 m/s apart per second: the robot is advised once it is heard
+        out = feed(n, k, robot_y=1.0 + 0.03 * k, obs_y=3.6 - 0.02 * k)
+        sent += [(k, m) for _, m in out if isinstance(m, Subgoal) and m.plan_xy]
+    assert sent, "no plan was sent"
+    k, sg = sent[0]
+    t, t_arrival = k * 0.1, n.effect_time(k * 0.1, 0.1)
+    assert t_arrival == pytest.approx(t + 0.3)  # the 0.3 s measured
+    t0 = t + 0.1 if plan_from == "next_tick" else t_arrival
+    assert sg.plan_t0 == pytest.approx(t0)
+    assert sg.valid_until == pytest.approx(t_arrival + st.valid_s)
+    heard = k - 3  # the newest report delivered: 0.3 s old
+    assert sg.plan_xy[0][1] == pytest.approx(1.0 + 0.03 * heard + 0.3 * (t0 - 0.1 * heard))
 
 
 def test_an_outage_never_stretches_the_effect_time_beyond_its_cap() -> None:
