@@ -322,7 +322,8 @@ class WorkcellNode:
             self._monitor(t, robots, self._movers(None))
             return []
         t_eff = self.effect_time(t, tick.dt_s)
-        # a time-stamped plan from the next tick: the robot reads it at its own time when it arrives
+        # a time-stamped plan from the next tick (plan_from: next_tick): the robot reads it at its own
+        # time when it arrives
         t_plan = t + tick.dt_s if self.planner.plans_from_next_tick else t_eff
         movers = self._movers(t_plan)
         decisions = self.planner.decide(robots, movers, t_plan, tick.dt_s, valid_from_s=t_eff)
