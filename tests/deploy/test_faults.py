@@ -79,6 +79,7 @@ def test_a_thawed_workcell_works_off_what_it_missed_unwaited_and_rejoins_caught_
     it missed without working them (ticks_left_out), is let back in once caught up, and advises
     again: one interval, ended."""
     ticks = hub.queue(keys.sim_key("cell1", "tick"))
+    tracks = hub.queue(keys.sim_key("cell1", "tracks"))
     done = hub.queue(keys.sim_key("cell1", "tick_done"))
     out = tmp_path / "thawed"
     p = _start(procs, hub, out)
@@ -86,7 +87,10 @@ def test_a_thawed_workcell_works_off_what_it_missed_unwaited_and_rejoins_caught_
     p["workcell"].send_signal(signal.SIGSTOP)
     _, left = wait_for(ticks, lambda item: not decode(item[1]).workcell, timeout=30)  # left out after 2 s
     k = decode(left).tick + 10
-    wait_for(ticks, lambda item: decode(item[1]).tick >= k, timeout=30)  # ... and 10 ticks on without it
+    # ... and 10 ticks on without it. The tracks are the last message of a frame (after its Tick):
+    # held once tick k's Tick is seen, the world could stop before it sent the tracks the
+    # workcell waits for, and the workcell could not work off tick k until the world went on
+    wait_for(tracks, lambda item: decode(item[1]).tick >= k, timeout=30)
     p["world"].send_signal(signal.SIGSTOP)
     p["workcell"].send_signal(signal.SIGCONT)
     wait_for(done, lambda item: decode(item[1]).tick >= k, timeout=30)  # it has worked off the frames it missed
