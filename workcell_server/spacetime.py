@@ -17,9 +17,10 @@ from where it is, which becomes its route; what a candidate would meet after it 
 the goal does not count where arriving ends the robot's run (``arrival_m``). Where every
 candidate comes inside the margin, an escape search off the route (``workcell_server.escape``:
 a time-expanded grid flood, into a side aisle or back into a bay) gives the way when it finds
-one clear of everyone; the next rounds keep that way while the robot is on it and it stays clear,
-or, when no clear way is found, while it touches nobody and comes inside the margins no sooner
-than the best candidate.
+one clear of everyone (not one that sends a robot at over half its top speed back the way it
+came: it would stop to turn round, and the next round drop the way); the next rounds keep that
+way while the robot is on it and it stays clear, or, when no clear way is found, while it
+touches nobody and comes inside the margins no sooner than the best candidate.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
@@ -62,6 +63,10 @@ WAY_SAMPLES = 64  # points a candidate's way is sampled at (about 0.1 m apart at
 WAY_SLACK = 2.5  # the ways run on this many lateral offsets beyond the farthest a robot drives (corners)
 KEEP_ON_WAY_M = 0.3  # [m] a robot this close to where its escape way wants it now is still on it
 KEEP_MOVING_MPS = 0.1  # [m/s] ... unless, faster than this, it drives away from where the way goes in the next second
+# a fresh escape way is not taken for a robot seen faster than this fraction of its top speed that
+# it asks to go back the way it came: it would stop to turn round, and the way would be dropped the
+# next round for the same reason (above); the best candidate then stands
+NO_WAY_BACK_FRAC = 0.5
 START_BLEND_M = 1.0  # [m] over this much driving a way moves from the robot onto its offset line
 _LEFT = np.array([-1.0, 1.0])  # a direction (dx, dy) reversed times this is its left normal (-dy, dx)
 _ARANGE_WAY = np.arange(WAY_SAMPLES, dtype=np.float64)  # 0, 1, ... WAY_SAMPLES - 1
@@ -110,6 +115,14 @@ class SpacetimeConfig(BaseModel):
     plan_from: Literal["arrival", "next_tick"] = "arrival"
     escape: bool = True  # where every candidate comes inside the margin, try the escape search
     escape_wall_margin_m: float = Field(0.15, ge=0.0)  # [m] its way keeps this from walls and machines
+
+
+def _goes_back(robot: RobotView, t: np.ndarray, pts: np.ndarray) -> bool:
+    """Whether the way ``pts`` (N, 2) at times ``t`` (N,) [s from now, increasing] goes, from now
+    to a second from now, against the robot's heading."""
+    dx = float(np.interp(1.0, t, pts[:, 0]) - np.interp(0.0, t, pts[:, 0]))
+    dy = float(np.interp(1.0, t, pts[:, 1]) - np.interp(0.0, t, pts[:, 1]))
+    return dx * math.cos(robot.theta) + dy * math.sin(robot.theta) < 0.0
 
 
 class _Kept(NamedTuple):
@@ -375,6 +388,9 @@ class SpacetimePlanner:
             way = kept.way if kept is not None and kept.first == NEVER_S else None
             if way is None:
                 way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v)
+                if way is not None and robot.v > NO_WAY_BACK_FRAC * robot.max_speed_mps and _goes_back(
+                        robot, np.concatenate(([0.0], self._t)), np.vstack(([[x, y]], way))):
+                    way = None
             if way is None and kept is not None and kept.hard == NEVER_S and (touch[best] < NEVER_S or
                                                                              kept.first >= contact[best]):
                 # no way clear of the margins, but the one it is on still touches nobody and comes
@@ -421,8 +437,7 @@ class SpacetimePlanner:
         now = (float(np.interp(t_eff, t, pts[:, 0])), float(np.interp(t_eff, t, pts[:, 1])))
         if math.hypot(now[0] - x, now[1] - y) > KEEP_ON_WAY_M:
             return None
-        ahead = np.interp(t_eff + 1.0, t, pts[:, 0]) - now[0], np.interp(t_eff + 1.0, t, pts[:, 1]) - now[1]
-        if robot.v > KEEP_MOVING_MPS and ahead[0] * math.cos(robot.theta) + ahead[1] * math.sin(robot.theta) < 0.0:
+        if robot.v > KEEP_MOVING_MPS and _goes_back(robot, t - t_eff, pts):
             return None  # it asks a robot under way to go back: a unicycle cannot, so look again
         first, hard, _, _, _ = self._contacts(wx[None], wy[None], pred, near, fut_x, fut_y, sure, robot.radius_m, x, y,
                                               0, risk=False)

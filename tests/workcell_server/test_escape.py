@@ -148,3 +148,19 @@ def test_a_kept_way_inside_the_margin_that_touches_nobody_is_held_when_no_clear_
     across = MoverView(id="person", t_s=0.4, x=1.9, y=1.2, vx=0.0, vy=0.0, radius_m=0.2)  # where the way waits
     (other,) = p.decide([on_it], [cart, across], 0.4)
     assert not np.allclose(np.array(other.plan.xy)[1:-2], first[3:]) and p._ways_kept["amr1"] is None
+
+
+def test_no_escape_sends_a_robot_under_way_back_the_way_it_came() -> None:
+    """The bay is 0.5 m behind the robot and the cart 3 m behind it. Standing, or driving towards
+    the bay, the robot is sent back into it. Driving away from it at 0.4 m/s, it is not: it would
+    have to turn round where it stands, and the next round would drop that way for the same
+    reason (`_kept_way`). So it gets the best candidate in the aisle, said to be a fallback."""
+    cart = MoverView(id="cart", t_s=0.0, x=-0.5, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    for v, theta, sent_back in ((0.0, 0.0, True), (0.4, math.pi, True), (0.4, 0.0, False)):
+        p = planner()
+        me = RobotView(id="amr1", t_s=0.0, x=2.6, y=0.0, theta=theta, v=v, omega=0.0, goal=GOAL, max_speed_mps=0.4,
+                       max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+        (d,) = p.decide([me], [cart], 0.0)
+        xy = np.array(d.plan.xy)
+        assert d.triggered and (xy[:, 1].max() > 0.55 + 0.25) == sent_back, (v, theta)  # into the bay or not
+        assert (p.escapes == {"amr1": 1}) == sent_back and d.fallback != sent_back, (v, theta)
