@@ -106,13 +106,12 @@ class SpacetimeConfig(BaseModel):
     w_terminal: float = Field(10.0, ge=0.0)  # velocities still costs (waiting is only safe if it stays so)
     off_route_m: float = Field(0.6, gt=0.0)  # [m] farther off its route, a robot's candidates start a fresh one
     send_plan: bool = True  # send the chosen candidate as a time-stamped plan with the subgoal
-    # where a plan starts: at its expected arrival over the link, from the reports moved on along
-    # their arcs to it ("arrival"); or at the next tick, from the reports moved on less far, the
+    # where a plan starts: at the next tick, from the reports moved on along their arcs to it, the
     # robot reading the plan at its own time once it arrives ("next_tick": over a 200 ms link
-    # about 0.3 s from the report against 0.5 s). Its validity runs from the arrival either way.
-    # next_tick halves the fms collisions at 200 ms but makes shop_floor's patrolling operator hit
-    # the robot in 15 of 20 link seeds against 6 (README), so it is not the default
-    plan_from: Literal["arrival", "next_tick"] = "arrival"
+    # about 0.3 s from the report); or at its expected arrival over the link, from the reports
+    # moved on to that ("arrival": about 0.5 s). Its validity runs from the arrival either way.
+    # Over 200 ms next_tick halves the collisions on fms 0-399 (README)
+    plan_from: Literal["arrival", "next_tick"] = "next_tick"
     escape: bool = True  # where every candidate comes inside the margin, try the escape search
     escape_wall_margin_m: float = Field(0.15, ge=0.0)  # [m] its way keeps this from walls and machines
 
