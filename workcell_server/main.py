@@ -33,6 +33,7 @@ from workcell_server.config import WorkcellConfigError, load_workcell_config
 from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.node import WorkcellNode, WorkcellNodeConfig, link_seed
 from workcell_server.routes import RouteManager, check_routes
+from workcell_server.spacetime import SpacetimeConfig
 from workcell_server.strategy import DEFAULT_STRATEGY, STRATEGIES, StrategyPlanner
 from workcell_server.vo import VOConfig
 
@@ -53,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="decision rule: the paper's collision-index search or the velocity-obstacle baseline")
     p.add_argument("--vo-horizon", type=float, help="[s] velocity-obstacle time horizon (--strategy vo)")
     p.add_argument("--vo-margin", type=float, help="[m] velocity-obstacle radius margin (--strategy vo)")
+    p.add_argument("--plan-from", choices=("next_tick", "arrival"), default="next_tick",
+                   help="where a space-time plan starts: at the next tick (read by the robot at its own time) or "
+                        "at its expected arrival over the link (--strategy spacetime)")
     p.add_argument("--monitor-only", action="store_true", help="compute collision indices, send no subgoals")
     p.add_argument("--workcell-knows", choices=KNOWLEDGE, default=DEFAULT_KNOWLEDGE,
                    help="tracks: vehicle tracks only (the paper); layout: + the cell layout (routes the robots "
@@ -117,8 +121,9 @@ def build_node(args: argparse.Namespace, cell: Scenario | None = None) -> Workce
     routes = build_routes(args, cell, known)
     # a robot at its goal is done, unless it docks there and goes on (production jobs)
     arrival_m = cell.goal_tolerance_m if cell is not None and not cell.has_jobs else None
-    planner = None if args.monitor_only else StrategyPlanner(config, args.strategy, vo_config, routes, known,
-                                                             arrival_m=arrival_m)
+    planner = None if args.monitor_only else StrategyPlanner(
+        config, args.strategy, vo_config, routes, known, spacetime=SpacetimeConfig(plan_from=args.plan_from),
+        arrival_m=arrival_m)
     dispatcher = Dispatcher(cell, travel_s=route_travel(routes)) if cell is not None and cell.has_jobs else None
     return WorkcellNode(node_conf, planner, routes=routes, known_routes=known, dispatcher=dispatcher)
 

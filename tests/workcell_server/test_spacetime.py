@@ -295,6 +295,16 @@ def test_the_workcell_takes_a_robot_at_its_goal_for_done_unless_it_docks_there_a
         assert node.planner.arrival_m == (load_scenario(name).goal_tolerance_m if done else None)
 
 
+def test_plans_start_at_the_next_tick_unless_the_workcell_is_told_their_arrival() -> None:
+    from workcell_server.main import build_node, build_parser
+
+    for flags, next_tick in (([], True), (["--plan-from", "arrival"], False), (["--plan-from", "next_tick"], True)):
+        node = build_node(build_parser().parse_args(["--cell-file", "shop_floor", *flags]))
+        assert node.planner is not None and node.planner.plans_from_next_tick == next_tick, flags
+    paper = build_node(build_parser().parse_args(["--cell-file", "shop_floor", "--strategy", "paper"]))
+    assert paper.planner is not None and not paper.planner.plans_from_next_tick  # it plans for the arrival
+
+
 def _random_knots(rng: np.random.Generator, rows: int, knots: int) -> np.ndarray:
     """(rows, knots) nondecreasing, with runs of equal knots (a way that holds at its end) and
     rows of one repeated knot (a route of no length)."""
