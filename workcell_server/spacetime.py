@@ -67,6 +67,13 @@ KEEP_MOVING_MPS = 0.1  # [m/s] ... unless, faster than this, it drives away from
 # it asks to go back the way it came: it would stop to turn round, and the way would be dropped the
 # next round for the same reason (above); the best candidate then stands
 NO_WAY_BACK_FRAC = 0.5
+# where even the best candidate touches someone (the candidates keep to the route's direction,
+# which a robot facing the other way cannot take at once): arcs from the robot's own heading, a
+# speed (of the top speed) and a turn rate (of the top rate) held for a while, then a stop
+ARC_SPEED_FRACS = (0.25, 0.5, 1.0)
+ARC_TURN_FRACS = (-1.0, -0.5, 0.0, 0.5, 1.0)  # + = left
+ARC_HOLD_S = (0.6, 1.2, 2.0)  # [s]
+ARC_SUBSTEPS = 4  # integration steps per roll-out step
 START_BLEND_M = 1.0  # [m] over this much driving a way moves from the robot onto its offset line
 _LEFT = np.array([-1.0, 1.0])  # a direction (dx, dy) reversed times this is its left normal (-dy, dx)
 _ARANGE_WAY = np.arange(WAY_SAMPLES, dtype=np.float64)  # 0, 1, ... WAY_SAMPLES - 1
@@ -396,6 +403,12 @@ class SpacetimePlanner:
                 # inside them no sooner than the best candidate: held (a robot sent another way
                 # each round, in the squeeze of a vehicle passing, follows none and is hit)
                 way, clear = kept.way, False
+            if way is None and touch[best] < NEVER_S:
+                # even the best candidate touches someone: an arc from the robot's heading that
+                # touches nobody, if there is one (it stops where the route's ways cannot reach)
+                arc = self._arc(robot, float(pred.theta[me]), pred, near, fut_x, fut_y, sure, x, y, v, field)
+                if arc is not None:
+                    way, clear = arc, False
         self._ways_kept[robot.id] = None if way is None else (t_eff, np.vstack(([[x, y]], way)))
         if way is not None:  # off the route, and clear of everyone (or the least bad way, held)
             bx, by, fallback = way[:, 0], way[:, 1], not clear
@@ -409,6 +422,41 @@ class SpacetimePlanner:
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=speed,
                         valid_until_s=t_valid + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
+
+    def _arc(self, robot: RobotView, theta: float, pred: Prediction, near: np.ndarray, fut_x: np.ndarray,
+             fut_y: np.ndarray, sure: np.ndarray, x: float, y: float, v: float,
+             field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray | None:
+        """Of the arcs from (x, y) heading ``theta`` at speed ``v`` (``_arcs``), the positions (N, 2)
+        of the one that touches nobody and comes least deep inside the margins (then: ends
+        nearest the goal); None if every one touches someone."""
+        ax, ay = self._arcs(robot, theta, x, y, v)
+        _, hard, depth, _, _ = self._contacts(ax, ay, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
+                                              risk=False, done=self._arrived(ax, ay, robot), field=field)
+        ok = np.flatnonzero(hard == NEVER_S)
+        if not ok.size:
+            return None
+        to_goal = np.hypot(ax[ok, -1] - robot.goal[0], ay[ok, -1] - robot.goal[1])
+        j = int(ok[np.lexsort((to_goal, depth[ok]))[0]])
+        return np.stack([ax[j], ay[j]], -1)
+
+    def _arcs(self, robot: RobotView, theta: float, x: float, y: float, v: float) -> tuple[np.ndarray, np.ndarray]:
+        """(K, N) positions at the roll-out times of a unicycle from (x, y) heading ``theta`` [rad]
+        at speed ``v``: for each of ARC_SPEED_FRACS x ARC_TURN_FRACS x ARC_HOLD_S, that speed and
+        turn rate held (the speed reached with the acceleration limit) for that long, then a stop."""
+        h = self.st.step_s / ARC_SUBSTEPS
+        t = h * np.arange(1, len(self._t) * ARC_SUBSTEPS + 1)[None, :]  # (1, n) [s] ends of the substeps
+        frac, turn, hold = (g.reshape(-1, 1) for g in np.meshgrid(
+            np.array(ARC_SPEED_FRACS), np.array(ARC_TURN_FRACS), np.array(ARC_HOLD_S), indexing="ij"))
+        accel = robot.max_accel_mps2 if robot.max_accel_mps2 else 1e9  # [m/s^2] (none given: at once)
+        target = frac * robot.max_speed_mps
+        on = np.minimum(t, hold)  # [s] on the arc so far
+        toward = target + np.sign(v - target) * np.maximum(np.abs(v - target) - accel * on, 0.0)
+        at_hold = target + np.sign(v - target) * np.maximum(np.abs(v - target) - accel * hold, 0.0)
+        speed = np.where(t <= hold, toward, np.maximum(at_hold - accel * (t - hold), 0.0))
+        heading = theta + turn * robot.max_turn_rate_radps * on
+        px = x + np.cumsum(speed * np.cos(heading), axis=1) * h
+        py = y + np.cumsum(speed * np.sin(heading), axis=1) * h
+        return px[:, ARC_SUBSTEPS - 1::ARC_SUBSTEPS], py[:, ARC_SUBSTEPS - 1::ARC_SUBSTEPS]
 
     def _left(self, robot_id: str, base: dict, v: float, omega: float, nx: np.ndarray, ny: np.ndarray
               ) -> tuple[Decision, np.ndarray, np.ndarray]:

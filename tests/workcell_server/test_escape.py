@@ -164,3 +164,29 @@ def test_no_escape_sends_a_robot_under_way_back_the_way_it_came() -> None:
         xy = np.array(d.plan.xy)
         assert d.triggered and (xy[:, 1].max() > 0.55 + 0.25) == sent_back, (v, theta)  # into the bay or not
         assert (p.escapes == {"amr1": 1}) == sent_back and d.fallback != sent_back, (v, theta)
+
+
+def test_a_robot_facing_away_from_its_route_turns_off_it_on_an_arc_where_every_candidate_is_hit() -> None:
+    """A 1.1 m aisle with a bay to the west beside the robot, which faces north though its route
+    goes south, and a cart coming up the aisle at 0.74 m/s. Every candidate along the route meets
+    the cart, and without the escape search the robot was told to wait where it stood, in the
+    cart's way. An arc from its own heading now turns it into the bay: it touches nothing (inside
+    the margin, so said to be a fallback), keeps off the walls, and sets off the way it faces."""
+    goal = (0.55, -4.0)
+    aisle = Layout.from_geometry(walls=[[(1.1, -6.0), (1.1, 8.0)],
+                                        [(0.0, -6.0), (0.0, 2.8), (-1.2, 2.8), (-1.2, 4.0), (0.0, 4.0), (0.0, 8.0)]])
+    me = RobotView(id="amr1", t_s=0.0, x=0.55, y=3.4, theta=math.pi / 2, v=0.0, omega=0.0, goal=goal,
+                   max_speed_mps=0.45, max_turn_rate_radps=math.radians(100), max_accel_mps2=0.5, radius_m=0.25)
+    routes = RouteManager(aisle)
+    routes.update(0.0, [RobotSituation(id="amr1", t_s=0.0, x=me.x, y=me.y, goal=goal, radius_m=0.25,
+                                       max_speed_mps=0.45, route_version=0, advised=False, done=False)])
+    cart = MoverView(id="cart", t_s=0.0, x=0.55, y=0.0, vx=0.0, vy=0.74, radius_m=0.3)
+    p = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(escape=False), routes, {})
+    (d,) = p.decide([me], [cart], 0.0)
+    assert d.triggered and d.fallback and d.plan is not None
+    xy = np.array(d.plan.xy)
+    t = d.plan.dt_s * np.arange(len(xy))
+    assert (np.hypot(xy[:, 0] - 0.55, xy[:, 1] - 0.74 * t) > 0.25 + 0.3).all()  # it touches nothing
+    assert (aisle.clearance(xy[:, 0], xy[:, 1], 1.0) >= 0.25).all()  # ... not even a wall
+    assert xy[:, 0].min() < 0.0  # in the bay
+    assert xy[3, 1] > xy[0, 1]  # its first 0.6 s go north, the way the robot faces
