@@ -20,7 +20,10 @@ a time-expanded grid flood, into a side aisle or back into a bay) gives the way 
 one clear of everyone (not one that sends a robot at over half its top speed back the way it
 came: it would stop to turn round, and the next round drop the way); the next rounds keep that
 way while the robot is on it and it stays clear, or, when no clear way is found, while it
-touches nobody and comes inside the margins no sooner than the best candidate.
+touches nobody and comes inside the margins no sooner than the best candidate. Where even the
+best candidate touches someone (the candidates keep to the route's direction, which a robot
+facing the other way must first turn round for), arcs from the robot's own heading (a speed and
+a turn rate held for a while, then a stop) give the way that touches nobody, if one does.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full

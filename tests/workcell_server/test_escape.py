@@ -190,3 +190,27 @@ def test_a_robot_facing_away_from_its_route_turns_off_it_on_an_arc_where_every_c
     assert (aisle.clearance(xy[:, 0], xy[:, 1], 1.0) >= 0.25).all()  # ... not even a wall
     assert xy[:, 0].min() < 0.0  # in the bay
     assert xy[3, 1] > xy[0, 1]  # its first 0.6 s go north, the way the robot faces
+
+
+def test_the_arcs_are_what_a_unicycle_can_drive() -> None:
+    """Every arc: at most the top speed, speed changes within the acceleration limit, turns within
+    the top rate, off along the robot's heading, and at rest by the horizon's end."""
+    p = planner()
+    me = robot(v=0.2)
+    theta = 0.7
+    px, py = p._arcs(me, theta, 1.0, 0.0, 0.2)
+    dt = p.st.step_s
+    xs, ys = np.hstack((np.full((len(px), 1), 1.0), px)), np.hstack((np.zeros((len(py), 1)), py))
+    dx, dy = np.diff(xs, axis=1), np.diff(ys, axis=1)
+    speed = np.hypot(dx, dy) / dt
+    assert (speed <= me.max_speed_mps + 1e-9).all()
+    assert (np.abs(np.diff(speed, axis=1)) <= me.max_accel_mps2 * dt + 1e-9).all()
+    moving = np.hypot(dx, dy) > 1e-6
+    heading = np.arctan2(dy, dx)
+    # the chords of 0.2 s steps turn by the top rate's worth (a tenth more where the speed
+    # changes within a step, which weighs its substeps unevenly)
+    turn = np.abs(np.angle(np.exp(1j * np.diff(heading, axis=1))))[moving[:, 1:] & moving[:, :-1]]
+    assert (turn <= 1.1 * me.max_turn_rate_radps * dt).all()
+    first = np.angle(np.exp(1j * (heading[:, 0] - theta)))
+    assert (np.abs(first) <= me.max_turn_rate_radps * dt).all()  # off along its heading, within a step's turn
+    assert (speed[:, -1] < 1e-9).all()  # stopped
