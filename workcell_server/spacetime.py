@@ -453,9 +453,8 @@ class SpacetimePlanner:
         accel = robot.max_accel_mps2 if robot.max_accel_mps2 else 1e9  # [m/s^2] (none given: at once)
         target = frac * robot.max_speed_mps
         on = np.minimum(t, hold)  # [s] on the arc so far
-        toward = target + np.sign(v - target) * np.maximum(np.abs(v - target) - accel * on, 0.0)
-        at_hold = target + np.sign(v - target) * np.maximum(np.abs(v - target) - accel * hold, 0.0)
-        speed = np.where(t <= hold, toward, np.maximum(at_hold - accel * (t - hold), 0.0))
+        toward = target + np.sign(v - target) * np.maximum(np.abs(v - target) - accel * on, 0.0)  # held from `hold` on
+        speed = np.where(t <= hold, toward, np.maximum(toward - accel * (t - hold), 0.0))
         heading = theta + turn * robot.max_turn_rate_radps * on
         px = x + np.cumsum(speed * np.cos(heading), axis=1) * h
         py = y + np.cumsum(speed * np.sin(heading), axis=1) * h
