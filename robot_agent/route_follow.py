@@ -5,7 +5,11 @@ newest version and, every tick, projects its position onto the route within a wi
 last progress (so a route that passes the same place twice is not confused) and steers at the
 point ``lookahead_m`` further along, on the last leg too (steering at the goal from a look-ahead
 before the last corner would cut that corner, where a machine may stand), and at the goal itself
-once it is within the look-ahead. The sonar avoidance stays in charge of safety; this only
+once it is within the look-ahead. Where the route bends between the robot and that point, the
+point is drawn back until the straight line to it passes each corner it skips within
+``CORNER_CUT_M`` (the route keeps its margin from the machines at its corners; a line that cuts
+a corner by more takes the robot into that margin, where its sonar avoidance swings it one way
+and the other along the machine). The sonar avoidance stays in charge of safety; this only
 replaces the direction to the target. Pure numpy, no bus.
 
     f = RouteFollower.of(route_msg, lookahead_m=1.2)
@@ -18,10 +22,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cell.polyline import cumulative_length, point_at, project
+from cell.geometry import segments_points_distances
+from cell.polyline import cumulative_length, point_at, points_at, project
 
 BACKTRACK_M = 0.5  # [m] progress may fall back this far (pushed back by avoidance)
 WINDOW_M = 3.0  # [m] progress searched this far ahead of the last one
+CORNER_CUT_M = 0.2  # [m] the line to the look-ahead point passes every route corner it skips this close at most
+CARROT_SAMPLES = 16  # look-ahead points tried between the first corner skipped and the full look-ahead
 
 
 @dataclass
@@ -59,9 +66,30 @@ class RouteFollower:
         """Update the progress from position (x, y) [m]; return the point to steer at and the
         route length left to the goal [m]."""
         self.s_m = project(self.waypoints, self.cum, (x, y), self.s_m - BACKTRACK_M, self.s_m + WINDOW_M)
-        ahead = self.s_m + self.lookahead_m
+        ahead = self._ahead(x, y, self.s_m + self.lookahead_m)
         goal = (float(self.waypoints[-1, 0]), float(self.waypoints[-1, 1]))
         # never less than the straight line: a robot pushed off the route beside its end projects
         # onto the end, and a goal law fed 0 m would stop it short of the goal for good
         remaining = max(self.length_m - self.s_m, float(np.hypot(goal[0] - x, goal[1] - y)))
         return point_at(self.waypoints, self.cum, ahead), remaining  # the goal itself from the end on
+
+    def _ahead(self, x: float, y: float, full: float) -> float:
+        """The arc length [m] of the point to steer at: ``full`` unless the line from (x, y) to it
+        would pass a corner of the route between here and there farther than ``CORNER_CUT_M``
+        inside it; then the farthest point short of ``full`` whose line keeps to that (the first
+        such corner itself at the nearest). The route keeps its margin from the machines at its
+        corners, so a line that cuts one by more takes the robot into that margin, and onto the
+        machine's corner if by more than the margin."""
+        corners = np.flatnonzero((self.cum > self.s_m) & (self.cum < full))
+        corners = corners[(corners > 0) & (corners < len(self.cum) - 1)]
+        if not corners.size:
+            return full
+        s = np.linspace(float(self.cum[corners[0]]), full, CARROT_SAMPLES + 1)  # (S,) ascending
+        lines = np.empty((len(s), 4))  # (S, 4) from here to each point tried
+        lines[:, 0], lines[:, 1] = x, y
+        lines[:, 2:] = points_at(self.waypoints, self.cum, s)
+        w = self.waypoints[corners]  # (C, 2)
+        gap = segments_points_distances(lines, w[:, 0], w[:, 1])  # (S, C)
+        skipped = self.cum[corners][None, :] < s[:, None]  # a corner counts once the point is past it
+        ok = np.flatnonzero(~(skipped & (gap > CORNER_CUT_M)).any(axis=1))
+        return float(s[ok[-1]])  # s[0] (the first corner) skips none

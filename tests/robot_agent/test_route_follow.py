@@ -11,20 +11,29 @@ from cell.geometry import point_segment_distances
 from protocol import keys
 from protocol.link import LinkImpairment
 from protocol.messages import RobotReport, Route, TickDone, VelocityCommand
-from robot_agent.route_follow import RouteFollower
+from robot_agent.route_follow import CORNER_CUT_M, RouteFollower
 from tests.robot_agent.test_node import CELL, frame, node
 
 L_ROUTE = np.array([[3.0, 0.1], [3.0, 3.0], [6.0, 3.0], [6.0, 7.0]])  # two corners
+
+
+def cut(corner, here, target) -> float:
+    """How far [m] the line from ``here`` to ``target`` passes from a route ``corner``."""
+    return float(point_segment_distances(np.asarray(corner), np.array([[*here, *target]]))[0])
 
 
 def test_look_ahead_point_then_the_goal_on_the_last_leg() -> None:
     f = RouteFollower(1, L_ROUTE, 0.0, lookahead_m=1.0)
     (tx, ty), left = f.target(3.2, 1.0)  # beside the first leg
     assert (tx, ty) == pytest.approx((3.0, 2.0)) and left == pytest.approx(f.length_m - 0.9)
-    (tx, ty), _ = f.target(3.0, 2.5)  # the look-ahead turns the first corner
-    assert (tx, ty) == pytest.approx((3.5, 3.0))
+    (tx, ty), _ = f.target(3.0, 2.5)  # the look-ahead turns the first corner: only as far as the
+    assert ty == 3.0 and 3.0 < tx < 3.5  # line to it passes that corner within CORNER_CUT_M
+    assert cut(L_ROUTE[1], (3.0, 2.5), (tx, ty)) <= CORNER_CUT_M
+    (tx, ty), _ = f.target(3.0, 3.0 - CORNER_CUT_M)  # that close to the corner: the full look-ahead
+    assert (tx, ty) == pytest.approx((4.0 - CORNER_CUT_M, 3.0))
     (tx, ty), left = f.target(5.5, 3.0)  # the look-ahead turns the last corner: a point on the last leg
-    assert (tx, ty) == pytest.approx((6.0, 3.5)) and left == pytest.approx(4.5)
+    assert tx == 6.0 and 3.0 < ty < 3.5 and left == pytest.approx(4.5)
+    assert cut(L_ROUTE[2], (5.5, 3.0), (tx, ty)) <= CORNER_CUT_M
     f.target(6.0, 5.0)
     (tx, ty), left = f.target(6.0, 6.2)  # the goal within the look-ahead: the goal itself
     assert (tx, ty) == (6.0, 7.0) and left == pytest.approx(0.8)
@@ -40,6 +49,22 @@ def test_the_last_corner_is_not_cut_towards_the_goal() -> None:
         (tx, ty), _ = f.target(x, y)
         steered = np.array([[x, y, tx, ty]])  # the line from the robot to the point it steers at
         assert point_segment_distances(corner, steered)[0] >= 0.5 - 1e-9, (x, y)
+
+
+def test_the_line_to_the_look_ahead_point_keeps_the_route_margin_at_a_machine_corner() -> None:
+    # the route bends round a machine's corner, keeping 0.45 m (radius and margin) from both its
+    # faces; a look-ahead 1.2 m along it, steered at from up the first leg, ran the line to it
+    # within 0.21 m of the corner (0.17 m from a robot pushed 0.1 m off the route towards the
+    # machine), less than the robot's radius (fms 224: the robot ground along a machine's corner,
+    # its sonar avoidance swinging one way and the other, and touched it). Now at 0.33 (0.29) m
+    corner = (3.45, 2.55)
+    for dx in (0.0, 0.1):
+        f = RouteFollower(1, L_ROUTE, 0.0, lookahead_m=1.2)
+        for y in np.arange(1.0, 3.0, 0.05):
+            x = 3.0 + dx * (y < 2.9)
+            (tx, ty), _ = f.target(x, y)
+            assert cut(corner, (x, y), (tx, ty)) >= 0.25, (x, y)
+        assert (tx, ty) == pytest.approx((3.0 + 1.2 - 0.05, 3.0))  # past the corner, the full look-ahead
 
 
 def test_a_robot_beside_the_route_end_still_has_the_way_to_its_goal_left() -> None:
