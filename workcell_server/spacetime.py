@@ -5,25 +5,26 @@ x vehicles. Every candidate keeps to the robot's route (the workcell's, or the s
 the goal) with a lateral offset (pull aside, keep to one side of the aisle) and a speed profile
 (go on, slow down, wait; or pull over to the offset and wait there); it is rolled out over
 ``horizon_s`` with the robot's acceleration limit along its offset's way (the offset reached
-smoothly, corners of the route rounded as a path at that offset goes round them, the robot's
-own speed throughout), and checked against every other agent's predicted future (a
-known route followed along it, corners and patrol reversals included; a track at constant
-velocity) with the true radii plus a clearance margin, and against the walls and machines. The
-cost is the progress lost, the offset and the speed change, and a penalty that is larger the
-sooner a candidate touches something. When the nominal candidate (on the route, top speed) is
-clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
-its path with its speed as the advised speed. A robot pushed well off its route gets a fresh one
-from where it is, which becomes its route; what a candidate would meet after it has arrived at
-the goal does not count where arriving ends the robot's run (``arrival_m``). Where every
-candidate comes inside the margin, an escape search off the route (``workcell_server.escape``:
-a time-expanded grid flood, into a side aisle or back into a bay) gives the way when it finds
-one clear of everyone (not one that sends a robot at over half its top speed back the way it
-came: it would stop to turn round, and the next round drop the way); the next rounds keep that
-way while the robot is on it and it stays clear, or, when no clear way is found, while it
-touches nobody and comes inside the margins no sooner than the best candidate. Where even the
-best candidate touches someone (the candidates keep to the route's direction, which a robot
-facing the other way must first turn round for), arcs from the robot's own heading (a speed and
-a turn rate held for a while, then a stop) give the way that touches nobody, if one does.
+smoothly, corners of the route rounded as a path at that offset goes round them, the robot's own
+speed throughout), and checked against every other agent's predicted future (a known route
+followed along it, corners and patrol reversals included; a track at constant velocity) with the
+true radii plus a clearance margin, and against the walls and machines. The cost is the progress
+lost, the offset and the speed change, a penalty that is larger the sooner a candidate touches
+something, and the end state's risk against every vehicle, also those beyond the horizon's
+reach. When the nominal candidate (on the route, top speed) is clear the robot is left to follow
+its route; otherwise the best candidate becomes a subgoal on its path with its speed as the
+advised speed. A robot pushed well off its route gets a fresh one from where it is, which
+becomes its route; what a candidate would meet after it has arrived at the goal does not count
+where arriving ends the robot's run (``arrival_m``). Where every candidate comes inside the
+margin, an escape search off the route (``workcell_server.escape``: a time-expanded grid flood,
+into a side aisle or back into a bay) gives the way when it finds one clear of everyone (not one
+that sends a robot at over half its top speed back the way it came: it would stop to turn round,
+and the next round drop the way); the next rounds keep that way while the robot is on it and it
+stays clear, or, when no clear way is found, while it touches nobody and comes inside the
+margins no sooner than the best candidate. Where even the best candidate touches someone (the
+candidates keep to the route's direction, which a robot facing the other way must first turn
+round for), arcs from the robot's own heading (a speed and a turn rate held for a while, then a
+stop) give the way that touches nobody, if one does.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
@@ -379,7 +380,7 @@ class SpacetimePlanner:
         px, py, s_end = self._candidates(self._prepare(path, s0, robot, x, y, v))  # (K, N) positions, (K,) progress
         contact, touch, depth, risk, who = self._contacts(px, py, pred, near, fut_x, fut_y, sure, robot.radius_m,
                                                           x, y, self._nominal, done=self._arrived(px, py, robot),
-                                                          field=field)
+                                                          field=field, end_others=others)
         if advised_before and contact[self._nominal] == NEVER_S:
             return self._left(robot.id, base, v, float(pred.omega[me]), px[self._nominal], py[self._nominal])
         cost = self._cost(path, robot, s_end, contact, touch, depth, risk, v, self._side.get(robot.id, 0.0),
@@ -647,7 +648,8 @@ class SpacetimePlanner:
     def _contacts(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
                   x0: float, y0: float, nominal: int, risk: bool = True, done: np.ndarray | None = None,
-                  field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+                  field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+                  end_others: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first time [s] it comes inside the margins (inf: never), the first
         time it touches with the true radii (a real contact), the time-weighted penetration
@@ -655,7 +657,11 @@ class SpacetimePlanner:
         the candidate of row ``nominal`` meets first before it arrives. ``sure`` (A,): the agents
         whose futures are known (a route or a plan), the others' margins grow with time. ``done``
         (K, N): the steps after the candidate has arrived (``_arrived``), at which nothing counts
-        and nobody met is named. ``field``: ``_field`` of ``others``, when it is at hand."""
+        and nobody met is named. ``field``: ``_field`` of ``others``, when it is at hand.
+        ``end_others``: the agents the end-state risk counts (default ``others``); the full
+        search gives every other agent, also those no candidate can reach within the horizon,
+        which may still meet a candidate soon after it (table1: obs2, coming in from the right,
+        3 s after the horizon of a robot passing obs1 on the right)."""
         st, t = self.st, self._t
         both = np.zeros((2,) + px.shape)  # (2, K, N) [m] deepest penetration of the margins at each
         pen, hard = both  # step, and of the true radii (a real touch); views, filled in place
@@ -692,8 +698,9 @@ class SpacetimePlanner:
         weight = 1.0 - t / st.horizon_s + 0.05  # sooner counts more
         depth = (pen * weight[None, :]).sum(axis=1) * st.step_s
         end_risk = np.zeros(px.shape[0])
-        if risk and others.size and st.terminal_s > 0.0:
-            end_risk = self._terminal(px, py, pred, others, fut_x, fut_y, radius_m)
+        end_others = others if end_others is None else end_others
+        if risk and end_others.size and st.terminal_s > 0.0:
+            end_risk = self._terminal(px, py, pred, end_others, fut_x, fut_y, radius_m)
             if done is not None:
                 end_risk[done[:, -1]] = 0.0
         return first, first_hard, depth, end_risk, who
@@ -725,8 +732,9 @@ class SpacetimePlanner:
 
     def _terminal(self, px: np.ndarray, py: np.ndarray, pred: Prediction, others: np.ndarray,
                   fut_x: np.ndarray, fut_y: np.ndarray, radius_m: float) -> np.ndarray:
-        """Risk of each candidate's end state in [0, 1]: how soon it would touch someone if everyone
-        held their velocity from the horizon on (a candidate that waits in a vehicle's way pays here)."""
+        """Risk of each candidate's end state in [0, 1]: how soon it would touch one of ``others``
+        if everyone held their velocity from the horizon on (a candidate that waits in a vehicle's
+        way pays here)."""
         st = self.st
         ox, oy = fut_x[others, -2:], fut_y[others, -2:]  # (A', 2) the others' last two steps
         rvx, rvy = (px[:, -1] - px[:, -2]) / st.step_s, (py[:, -1] - py[:, -2]) / st.step_s  # (K,)

@@ -84,3 +84,13 @@ def test_shared_control_is_deterministic() -> None:
     a = run_inprocess(scenario, workcell=True, seed=3, **IMPAIRED).world.trajectory_rows()
     b = run_inprocess(scenario, workcell=True, seed=3, **IMPAIRED).world.trajectory_rows()
     assert a == b
+
+
+@pytest.mark.parametrize("impaired", [False, True], ids=["clean", "impaired"])
+def test_table1_with_the_default_strategy_at_speed(impaired: bool) -> None:
+    # the space-time strategy keeps table1 within the paper's 1.15 on both links: the end-state
+    # risk counts every vehicle, also those no candidate can reach within the horizon (passing
+    # obs1 on the right ran into obs2's way after it: 1.152 clean, 1.161 impaired)
+    s = run_inprocess(load_scenario("table1"), workcell=True, seed=0, **(IMPAIRED if impaired else {})).summary
+    _check_safe_arrival(s, "table1 default strategy")
+    assert s.time_ratio <= TABLE1_RATIO_MAX, s.time_to_goal_s

@@ -353,3 +353,23 @@ def test_rows_are_interpolated_as_np_interp_does_each_row() -> None:
         want = np.stack([np.stack([np.interp(x[r], xp[r], fp[r, :, c]) for c in range(3)], -1) for r in range(rows)])
         assert np.array_equal(_interp_rows(x, xp, fp, _slopes_rows(xp, fp)), want)
 
+
+
+def test_a_vehicle_out_of_reach_in_the_horizon_counts_in_the_end_state_risk() -> None:
+    # a head-on cart: the robot passes it on one side, by default the right (keep right); a
+    # second vehicle, too far for any candidate to reach within the horizon, comes down the
+    # right-hand lane and would meet a robot there some 2 s after the horizon: the end-state
+    # risk sees it (the robot holding its velocity from the horizon on), so the robot passes left
+    from workcell_server.predict import predict_agents
+
+    cart = MoverView(id="cart", t_s=0.0, x=4.0, y=0.0, vx=-0.3, vy=0.0, radius_m=0.3)
+    late = MoverView(id="agv", t_s=0.0, x=6.4, y=-0.8, vx=-0.3, vy=0.0, radius_m=0.3)
+    p = planner()
+    pred = predict_agents([robot()], [cart, late], 0.0)
+    assert pred.ids[1] == "agv"
+    fx, fy = p._futures(pred, [cart, late])
+    assert p._within_reach(np.array([0, 1]), pred, fx, fy, 0.0, 0.0, robot()).tolist() == [0]
+    (alone,) = planner().decide([robot()], [cart], 0.0)
+    assert alone.triggered and alone.subgoal is not None and alone.subgoal[1] < -0.1  # right
+    (d,) = p.decide([robot()], [cart, late], 0.0)
+    assert d.triggered and d.subgoal is not None and d.subgoal[1] > 0.1  # left
