@@ -42,6 +42,7 @@ from workcell_server.collision_index import collision_index
 from workcell_server.deadlock import DeadlockGuard
 from workcell_server.dispatch import Dispatcher, FleetRobot
 from workcell_server.episodes import EpisodeGrouper
+from workcell_server.patrol import PatrolLearner
 from workcell_server.routes import RobotSituation, RouteManager
 from workcell_server.views import Decision, MoverView, RobotView
 
@@ -116,6 +117,7 @@ class WorkcellNode:
         self._uplinks: dict[str, ImpairedLink[RobotReport]] = {}
         self._robots: dict[str, RobotReport] = {}  # delivered reports
         self._tracks: dict[str, _Track] = {}  # obstacle id -> its newest track
+        self.patrols = PatrolLearner()  # patrols learned from the tracks of vehicles whose routes it does not know
         self._age_est_s: float | None = None
         self.min_index: dict[str, MinIndex] = {}
         self.interventions: dict[str, int] = {}  # robot id -> subgoals sent
@@ -171,6 +173,8 @@ class WorkcellNode:
                     continue
                 self._tracks[oid] = _Track(oid, msg.t_sim, msg.tick, msg.x[i], msg.y[i], msg.vx[i], msg.vy[i],
                                            msg.radius[i])
+                if oid not in self.known_routes:
+                    self.patrols.observe(oid, msg.t_sim, msg.x[i], msg.y[i], msg.vx[i], msg.vy[i], msg.radius[i])
         elif isinstance(msg, Tick) and key == self.k_tick:
             why = self._ticks.check(msg, now)
             if why is not None:
@@ -326,7 +330,8 @@ class WorkcellNode:
         # time when it arrives
         t_plan = t + tick.dt_s if self.planner.plans_from_next_tick else t_eff
         movers = self._movers(t_plan)
-        decisions = self.planner.decide(robots, movers, t_plan, tick.dt_s, valid_from_s=t_eff)
+        decisions = self.planner.decide(robots, movers, t_plan, tick.dt_s, valid_from_s=t_eff,
+                                        learned=self.patrols.routes())
         out: list[tuple[str, Message]] = []
         for d in decisions:
             for oid, c in d.c_now.items():

@@ -7,24 +7,24 @@ the goal) with a lateral offset (pull aside, keep to one side of the aisle) and 
 ``horizon_s`` with the robot's acceleration limit along its offset's way (the offset reached
 smoothly, corners of the route rounded as a path at that offset goes round them, the robot's own
 speed throughout), and checked against every other agent's predicted future (a known route
-followed along it, corners and patrol reversals included; a track at constant velocity) with the
-true radii plus a clearance margin, and against the walls and machines. The cost is the progress
-lost, the offset and the speed change, a penalty that is larger the sooner a candidate touches
-something, and the end state's risk against every vehicle, also those beyond the horizon's
-reach. When the nominal candidate (on the route, top speed) is clear the robot is left to follow
-its route; otherwise the best candidate becomes a subgoal on its path with its speed as the
-advised speed. A robot pushed well off its route gets a fresh one from where it is, which
-becomes its route; what a candidate would meet after it has arrived at the goal does not count
-where arriving ends the robot's run (``arrival_m``). Where every candidate comes inside the
-margin, an escape search off the route (``workcell_server.escape``: a time-expanded grid flood,
-into a side aisle or back into a bay) gives the way when it finds one clear of everyone (not one
-that sends a robot at over half its top speed back the way it came: it would stop to turn round,
-and the next round drop the way); the next rounds keep that way while the robot is on it and it
-stays clear, or, when no clear way is found, while it touches nobody and comes inside the
-margins no sooner than the best candidate. Where even the best candidate touches someone (the
-candidates keep to the route's direction, which a robot facing the other way must first turn
-round for), arcs from the robot's own heading (a speed and a turn rate held for a while, then a
-stop) give the way that touches nobody, if one does.
+followed along it, corners and patrol reversals included, or a patrol learned from its track; a
+track at constant velocity) with the true radii plus a clearance margin, and against the walls
+and machines. The cost is the progress lost, the offset and the speed change, a penalty that is
+larger the sooner a candidate touches something, and the end state's risk against every vehicle,
+also those beyond the horizon's reach. When the nominal candidate (on the route, top speed) is
+clear the robot is left to follow its route; otherwise the best candidate becomes a subgoal on
+its path with its speed as the advised speed. A robot pushed well off its route gets a fresh one
+from where it is, which becomes its route; what a candidate would meet after it has arrived at
+the goal does not count where arriving ends the robot's run (``arrival_m``). Where every
+candidate comes inside the margin, an escape search off the route (``workcell_server.escape``: a
+time-expanded grid flood, into a side aisle or back into a bay) gives the way when it finds one
+clear of everyone (not one that sends a robot at over half its top speed back the way it came:
+it would stop to turn round, and the next round drop the way); the next rounds keep that way
+while the robot is on it and it stays clear, or, when no clear way is found, while it touches
+nobody and comes inside the margins no sooner than the best candidate. Where even the best
+candidate touches someone (the candidates keep to the route's direction, which a robot facing
+the other way must first turn round for), arcs from the robot's own heading (a speed and a turn
+rate held for a while, then a stop) give the way that touches nobody, if one does.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
@@ -272,18 +272,22 @@ class SpacetimePlanner:
         self._row_fracs = np.tile(np.array(self._start_fracs), len(self.st.offsets_m))
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float,
-               valid_from_s: float | None = None) -> list[Decision]:
+               valid_from_s: float | None = None, learned: dict[str, ObstacleSpec] | None = None
+               ) -> list[Decision]:
         """One planning round; one Decision per robot, in input order: plans from ``t_effect_s``,
-        valid for ``valid_s`` from ``valid_from_s`` (default: ``t_effect_s``)."""
+        valid for ``valid_s`` from ``valid_from_s`` (default: ``t_effect_s``). ``learned``: routes
+        learned from the tracks of vehicles whose routes are not known (``workcell_server.patrol``):
+        they are predicted along them and, as for a known route, their margins do not widen."""
         t_valid = t_effect_s if valid_from_s is None else valid_from_s
         if not robots:
             return []
         pred = predict_agents(robots, movers, t_effect_s)
-        fut_x, fut_y = self._futures(pred, movers)
+        fut_x, fut_y = self._futures(pred, movers, learned)
         # jointly, by priority (robot id order): each robot plans round the plans of the robots
         # before it (their chosen candidates, or their routes at top speed when not advised) and
         # the constant-velocity prediction of the robots after it
-        sure = np.array([pred.ids[j] in self.known for j in range(len(pred.ids))], dtype=bool)
+        learned = learned or {}
+        sure = np.array([pred.ids[j] in self.known or pred.ids[j] in learned for j in range(len(pred.ids))], dtype=bool)
         out: dict[int, Decision] = {}
         for k in sorted(range(len(robots)), key=lambda i: robots[i].id):
             decision, cx, cy = self._one(k, robots[k], pred, fut_x, fut_y, sure, t_effect_s, t_valid)
@@ -292,12 +296,15 @@ class SpacetimePlanner:
             out[k] = decision
         return [out[k] for k in range(len(robots))]
 
-    def _futures(self, pred: Prediction, movers: Sequence[MoverView]) -> tuple[np.ndarray, np.ndarray]:
-        """(A, N) predicted positions of every agent: known routes along them, the rest straight."""
+    def _futures(self, pred: Prediction, movers: Sequence[MoverView], learned: dict[str, ObstacleSpec] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """(A, N) predicted positions of every agent: known and ``learned`` routes along them, the
+        rest straight."""
         fx = pred.x[:, None] + pred.vx[:, None] * self._t[None, :]
         fy = pred.y[:, None] + pred.vy[:, None] * self._t[None, :]
+        learned = learned or {}
         for j, m in enumerate(movers):
-            spec = self.known.get(m.id)
+            spec = self.known.get(m.id) or learned.get(m.id)
             if spec is not None:
                 x, y, _, _ = predict_along_route(spec, (pred.x[j], pred.y[j]), (pred.vx[j], pred.vy[j]), self._t)
                 fx[j], fy[j] = x, y

@@ -86,6 +86,16 @@ def test_shared_control_is_deterministic() -> None:
     assert a == b
 
 
+@pytest.mark.parametrize("seed", range(8))
+def test_shop_floor_over_impaired_link_past_an_operator_whose_route_is_unknown(seed: int) -> None:
+    # the operator shuttles across the robot's aisle and the workcell sees only its track: a
+    # constant-velocity prediction let the robot cross behind it as it walked away and be met
+    # when it turned back (link seeds 6, 8, 9 and 13 of 0-18 collided); its patrol, learned from
+    # the track (workcell_server.patrol), is predicted along
+    s = run_inprocess(load_scenario("shop_floor"), workcell=True, seed=seed, **IMPAIRED).summary
+    _check_safe_arrival(s, f"shop_floor seed {seed} impaired")
+
+
 @pytest.mark.parametrize("impaired", [False, True], ids=["clean", "impaired"])
 def test_table1_with_the_default_strategy_at_speed(impaired: bool) -> None:
     # the space-time strategy keeps table1 within the paper's 1.15 on both links: the end-state

@@ -373,3 +373,19 @@ def test_a_vehicle_out_of_reach_in_the_horizon_counts_in_the_end_state_risk() ->
     assert alone.triggered and alone.subgoal is not None and alone.subgoal[1] < -0.1  # right
     (d,) = p.decide([robot()], [cart, late], 0.0)
     assert d.triggered and d.subgoal is not None and d.subgoal[1] > 0.1  # left
+
+
+def test_a_patrol_learned_from_a_track_is_predicted_along_it() -> None:
+    # a person shuttling across the robot's line, its route unknown: learned from its track
+    # (workcell_server.patrol), it is predicted to turn back at the end, not to walk on
+    from workcell_server.predict import predict_agents
+
+    walker = MoverView(id="op", t_s=0.0, x=2.0, y=0.0, vx=0.0, vy=0.4, radius_m=0.25)
+    shuttle = ObstacleSpec(id="op", radius_m=0.25, speed_mps=0.4, waypoints=((2.0, -0.8), (2.0, 0.8)),
+                           repeat="patrol", route_known=True)
+    p = planner()
+    pred = predict_agents([robot()], [walker], 0.0)
+    _, straight = p._futures(pred, [walker])
+    _, along = p._futures(pred, [walker], {"op": shuttle})
+    assert straight[0, -1] == pytest.approx(0.4 * p.st.horizon_s)  # 2.4 m on, past its end
+    assert along[0].max() == pytest.approx(0.8) and along[0, -1] < along[0].max()  # it turned back
