@@ -45,6 +45,7 @@ from protocol.messages import (
 from robot_agent.collision_monitor import CollisionMonitor, MonitorConfig
 from robot_agent.plan_follow import follow_plan, turn_first
 from robot_agent.route_follow import RouteFollower
+from robot_agent.speed import turn_reach_speed
 
 log = logging.getLogger(__name__)
 STATE_TIMEOUT_S = 0.5  # [s] real time without state -> zero speed
@@ -53,6 +54,7 @@ ROUTE_LOOKAHEAD_M = 1.2  # [m] look-ahead along a held route
 LINK_SILENT_S = 3.0  # [s] without a workcell heartbeat: the link is silent
 MAX_SUBGOAL_VALID_S = 3.0  # [s] cap on a subgoal's validity, whatever it says (never stretched by delay)
 TIME_TOL_S = 1e-9  # [s] sim times this close are equal
+SAME_POINT_M = 1e-9  # [m] points this close are the same
 ROUTE_TURN_FIRST_RAD = math.radians(60.0)  # [rad] heading error to a route's look-ahead beyond which it turns in place
 DOCK_FRACTION = 0.6  # production: it docks this far inside the goal tolerance (and undocks outside it)
 APPROACH_DECEL_FRAC = 0.8  # production: it slows to stop at a station with this share of its deceleration
@@ -472,6 +474,11 @@ class AgentNode:
         # the sonar avoidance would, which beside a wall may hardly turn at all and so never drive on
         if turn is not None:
             omega = max(-robot.max_turn_rate_radps, min(robot.max_turn_rate_radps, FINAL_TURN_GAIN * turn))
+        if subgoal is None and not self.config.production and math.dist(target, goal) <= SAME_POINT_M:
+            # steering at its goal itself: no faster than it can turn onto it (a goal abeam within
+            # its turning circle is circled for good: random 307, 0.31 m off it at 0.46 m/s for 60 s)
+            bearing = wrap_angle(math.atan2(goal[1] - state.y, goal[0] - state.x) - state.theta)
+            v = min(v, turn_reach_speed(goal_distance, bearing, robot.max_turn_rate_radps))
         if self.config.production:  # it must come to rest at the station, not pass it at the goal speed
             decel = APPROACH_DECEL_FRAC * (robot.max_accel_mps2 or APPROACH_DECEL_MPS2)
             v = min(v, math.sqrt(2.0 * decel * max(0.0, goal_distance - 0.5 * DOCK_FRACTION * self.config.goal_tolerance_m)))

@@ -9,7 +9,11 @@ the components, times the max speed; it is then capped by
 * a braking law on the live forward corridor: ``v <= sqrt(2 a_brake (d_fwd - margin))``;
 * a goal law: ``v <= sqrt(2 a_goal (d_goal - stop))`` (never below a small creep speed
   while outside ``stop``), so the robot arrives slowly and does not overshoot;
-* ``min(max_speed, speed_cap)``.
+* ``min(max_speed, speed_cap)``;
+
+and, where the robot steers at its goal itself, by a turning-reach law
+(:func:`turn_reach_speed`): no faster than lets it turn onto the goal, so that it does not
+circle a goal that lies inside its turning circle for good.
 
 Example:
     mf = speed_sector_mf(np.radians([-90, -60, -30, 0, 30, 60, 90]))
@@ -24,7 +28,7 @@ import numpy as np
 
 from robot_agent.fuzzy import trapezoid
 
-__all__ = ["cap_speed", "sector_speed_fraction", "speed_sector_mf"]
+__all__ = ["cap_speed", "sector_speed_fraction", "speed_sector_mf", "turn_reach_speed"]
 
 
 def speed_sector_mf(centres_rad: np.ndarray) -> np.ndarray:
@@ -74,3 +78,19 @@ def cap_speed(
     to_go = goal_distance_m - goal_stop_m
     goal = max(math.sqrt(2.0 * goal_decel_mps2 * to_go), min_goal_speed_mps) if to_go > 0 else 0.0
     return max(0.0, min(v_mps, brake, goal, limit_mps))
+
+
+def turn_reach_speed(distance_m: float, bearing_rad: float, max_turn_rate_radps: float,
+                     share: float = 1.0) -> float:
+    """[m/s] The fastest a robot may drive and still turn onto a point ``distance_m`` away at
+    ``bearing_rad`` from its heading, using ``share`` of its top turn rate.
+
+    The circle tangent to the heading through the point has radius ``d / (2 sin|bearing|)``; a
+    robot driving faster than ``omega R`` turns on a wider circle, round the point (with the
+    point abeam at the circle's centre it goes round it for ever). A point behind (|bearing| >=
+    90 deg) needs a turn of radius ``d / 2`` at most. Straight ahead there is no limit (inf).
+    """
+    s = abs(math.sin(bearing_rad)) if abs(bearing_rad) < 0.5 * math.pi else 1.0
+    if s <= 0.0:
+        return math.inf
+    return share * max_turn_rate_radps * distance_m / (2.0 * s)

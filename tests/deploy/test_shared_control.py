@@ -104,3 +104,12 @@ def test_table1_with_the_default_strategy_at_speed(impaired: bool) -> None:
     s = run_inprocess(load_scenario("table1"), workcell=True, seed=0, **(IMPAIRED if impaired else {})).summary
     _check_safe_arrival(s, "table1 default strategy")
     assert s.time_ratio <= TABLE1_RATIO_MAX, s.time_to_goal_s
+
+
+def test_a_robot_turns_onto_its_goal_instead_of_circling_it() -> None:
+    # random 307: the robot came up to its goal 0.31 m abeam at 0.46 m/s and circled it at that
+    # radius until the timeout; steering at its goal it drives no faster than it can turn onto it
+    from deploy.suites import random_scenario
+
+    s = run_inprocess(scenario_from_dict(random_scenario(307), "random-0307"), workcell=True, seed=0).summary
+    _check_safe_arrival(s, "random-0307")

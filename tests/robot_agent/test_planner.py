@@ -154,3 +154,30 @@ def test_config_errors_name_the_field(path: tuple, value: object, message: str) 
 def test_missing_file_names_it(tmp_path) -> None:
     with pytest.raises(ConfigError, match="nope.yaml"):
         load_config(tmp_path / "nope.yaml")
+
+
+def _circle_goal(v_of, t_s: float = 30.0) -> float:
+    """A unicycle turning towards a goal 0.31 m abeam (3 rad/s per rad of bearing, up to 100 deg/s),
+    at the speed v_of(d, bearing) gives; the closest it comes to the goal [m] in ``t_s``."""
+    x, y, th, w_max, dt = 0.0, 0.0, 0.0, math.radians(100.0), 0.1
+    goal, closest = (0.0, 0.31), math.inf
+    for _ in range(round(t_s / dt)):
+        d = math.hypot(goal[0] - x, goal[1] - y)
+        closest = min(closest, d)
+        bearing = (math.atan2(goal[1] - y, goal[0] - x) - th + math.pi) % (2 * math.pi) - math.pi
+        w = max(-w_max, min(w_max, 3.0 * bearing))
+        v = v_of(d, bearing)
+        x, y, th = x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt
+    return closest
+
+
+def test_the_turning_reach_law_keeps_a_robot_from_circling_its_goal() -> None:
+    from robot_agent.speed import turn_reach_speed
+
+    # at 0.46 m/s a goal abeam 0.31 m off lies inside the turning circle: the robot goes round it
+    assert _circle_goal(lambda d, b: 0.46) > 0.15
+    capped = _circle_goal(lambda d, b: min(0.46, turn_reach_speed(d, b, math.radians(100.0))))
+    assert capped < 0.05
+    assert turn_reach_speed(1.0, 0.0, 1.0) == math.inf  # straight ahead: no limit
+    assert turn_reach_speed(1.0, math.pi, 1.0) == turn_reach_speed(1.0, 0.5 * math.pi, 1.0) == 0.5
+    assert turn_reach_speed(1.0, math.radians(30.0), 1.0) == pytest.approx(1.0)  # R = d / (2 sin 30 deg) = d
