@@ -80,10 +80,9 @@ def cap_speed(
     return max(0.0, min(v_mps, brake, goal, limit_mps))
 
 
-def turn_reach_speed(distance_m: float, bearing_rad: float, max_turn_rate_radps: float,
-                     share: float = 1.0) -> float:
+def turn_reach_speed(distance_m: float, bearing_rad: float, max_turn_rate_radps: float) -> float:
     """[m/s] The fastest a robot may drive and still turn onto a point ``distance_m`` away at
-    ``bearing_rad`` from its heading, using ``share`` of its top turn rate.
+    ``bearing_rad`` from its heading, at its top turn rate.
 
     The circle tangent to the heading through the point has radius ``d / (2 sin|bearing|)``; a
     robot driving faster than ``omega R`` turns on a wider circle, round the point (with the
@@ -93,4 +92,4 @@ def turn_reach_speed(distance_m: float, bearing_rad: float, max_turn_rate_radps:
     s = abs(math.sin(bearing_rad)) if abs(bearing_rad) < 0.5 * math.pi else 1.0
     if s <= 0.0:
         return math.inf
-    return share * max_turn_rate_radps * distance_m / (2.0 * s)
+    return max_turn_rate_radps * distance_m / (2.0 * s)

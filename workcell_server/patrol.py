@@ -80,18 +80,14 @@ class PatrolLearner:
         """Track id -> its learned patrol, for the tracks that have one now."""
         return {tid: s.spec for tid, s in self._tracks.items() if s.spec is not None}
 
-    def forget(self, track_id: str) -> None:
-        """Drop what was learned of ``track_id`` (a track that turned out to be a robot, say)."""
-        self._tracks.pop(track_id, None)
-
     @staticmethod
     def _reversal(track_id: str, s: _State, radius_m: float) -> None:
         """The leg just ended: its farthest point along the heading is where the track turned."""
         assert s.heading is not None
-        hx, hy = s.heading
-        turn = max(s.leg, key=lambda p: p[0] * hx + p[1] * hy) if s.leg else None
-        if turn is None:
+        if not s.leg:
             return
+        hx, hy = s.heading
+        turn = max(s.leg, key=lambda p: p[0] * hx + p[1] * hy)
         if s.spec is not None:
             a, b = s.spec.waypoints  # type: ignore[misc]
             if math.dist(turn, a) <= END_TOL_M:

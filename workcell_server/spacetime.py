@@ -281,12 +281,12 @@ class SpacetimePlanner:
         t_valid = t_effect_s if valid_from_s is None else valid_from_s
         if not robots:
             return []
+        learned = learned or {}
         pred = predict_agents(robots, movers, t_effect_s)
         fut_x, fut_y = self._futures(pred, movers, learned)
         # jointly, by priority (robot id order): each robot plans round the plans of the robots
         # before it (their chosen candidates, or their routes at top speed when not advised) and
         # the constant-velocity prediction of the robots after it
-        learned = learned or {}
         sure = np.array([pred.ids[j] in self.known or pred.ids[j] in learned for j in range(len(pred.ids))], dtype=bool)
         out: dict[int, Decision] = {}
         for k in sorted(range(len(robots)), key=lambda i: robots[i].id):
