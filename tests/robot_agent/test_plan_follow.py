@@ -39,6 +39,21 @@ def test_a_plan_that_waits_stops_the_robot_where_it_says() -> None:
     assert cap == 0.0 and (tx, ty) == (1.0, 1.0)
 
 
+def test_a_plan_that_comes_back_past_its_start_is_driven_out_first() -> None:
+    # 0.5 m/s up 1 m, back down past the start, then on along +x: 0.1 s in, the robot beside the
+    # start is nearer the way on than the way out, but the plan wants it on the way out
+    out = [(0.0, 0.1 * k) for k in range(11)]
+    back = [(0.0, 1.0 - 0.1 * k) for k in range(1, 11)]
+    on = [(0.1 * k, 0.0) for k in range(1, 11)]
+    xy = out + back + on
+    (tx, ty), cap = follow_plan(0.0, 0.2, xy, (0.5,) * len(xy), t=0.1, x=0.03, y=0.0, max_speed_mps=0.5)
+    assert (tx, ty) == pytest.approx((0.0, 0.45)) and cap == pytest.approx(0.5)  # up, at the plan's speed
+    # searched over the whole plan it would steer along +x, and stop: the plan's point is 2 m behind
+    (tx, ty), cap = follow_plan(0.0, 0.2, xy, (0.5,) * len(xy), t=0.1, x=0.03, y=0.0, max_speed_mps=0.5,
+                                window_m=math.inf)
+    assert ty == pytest.approx(0.0) and tx > 0.3 and cap == 0.0
+
+
 def test_a_robot_facing_away_from_the_plan_turns_before_it_drives() -> None:
     # the point steered at is straight up +y; facing it, 60 degrees off, across, away
     assert turn_first((0.0, 1.0), 0.0, 0.0, math.pi / 2) == (1.0, None)
