@@ -331,7 +331,7 @@ class WorkcellNode:
         t_plan = t + tick.dt_s if self.planner.plans_from_next_tick else t_eff
         movers = self._movers(t_plan)
         decisions = self.planner.decide(robots, movers, t_plan, tick.dt_s, valid_from_s=t_eff,
-                                        learned=self.patrols.routes())
+                                        learned=self.patrols.routes(), standing=self.patrols.standing())
         out: list[tuple[str, Message]] = []
         for d in decisions:
             for oid, c in d.c_now.items():

@@ -15,9 +15,16 @@ planner takes a learned patrol as it takes a known route: its margin round the v
 widen with time (widened, as round a track that may turn or stop, it kept a robot waiting for
 gaps it could have crossed: ``shop_floor`` 1.59 x its lower bound clean, a timeout at 200 ms).
 
+A track seen slower than ``MOVING_MPS`` for ``STANDING_S`` on end is *standing* (``standing()``):
+a person who has walked to a machine and stays there, a cart left in an aisle. The planner takes it
+to stand, its margin not widening with time either: widened by up to 0.4 m, as round a track that
+may start off any moment, a person standing 0.4 m from a machine closed the 1.6 m aisle beside it
+for good (fms 31, 248: the robot waited to the timeout). It is no longer standing once it moves.
+
     learner = PatrolLearner()
     learner.observe("operator", t_s, x, y, vx, vy, radius_m)   # every track, as it comes
     spec = learner.routes().get("operator")                     # ObstacleSpec or None
+    "operator" in learner.standing()                            # stood still for STANDING_S
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ MIN_LEG_M = 0.5  # [m] shorter back-and-forth is no patrol (jitter, a vehicle ma
 LINE_TOL_M = 0.3  # [m] how far off the line between its ends a patrol's track may be
 END_TOL_M = 0.4  # [m] how far a reversal may be from an end and still be at it
 FORGET_S = 5.0  # [s] a track not seen for this long starts learning again
+STANDING_S = 2.0  # [s] slower than MOVING_MPS for this long, a track is standing
 MAX_LEG_POINTS = 4000  # observations kept of one leg (a leg longer than this is no patrol: learning restarts)
 
 _COS_REVERSAL = math.cos(math.radians(REVERSAL_DEG))
@@ -48,6 +56,7 @@ class _State:
     leg_speed: list[float] = field(default_factory=list)  # speeds of its moving observations
     ends: list[tuple[float, float]] = field(default_factory=list)  # the last reversal points (at most 2)
     spec: ObstacleSpec | None = None  # the learned patrol
+    still_since: float | None = None  # [s] since when it has been seen slower than MOVING_MPS (None: moving)
 
 
 class PatrolLearner:
@@ -65,6 +74,10 @@ class PatrolLearner:
         if s.spec is not None and not _on_patrol(s.spec, x, y):
             s.spec, s.ends = None, []
         speed = math.hypot(vx, vy)
+        if speed < MOVING_MPS:
+            s.still_since = t_s if s.still_since is None else s.still_since
+        else:
+            s.still_since = None
         if speed >= MOVING_MPS:
             heading = (vx / speed, vy / speed)
             if s.heading is not None and heading[0] * s.heading[0] + heading[1] * s.heading[1] < _COS_REVERSAL:
@@ -79,6 +92,11 @@ class PatrolLearner:
     def routes(self) -> dict[str, ObstacleSpec]:
         """Track id -> its learned patrol, for the tracks that have one now."""
         return {tid: s.spec for tid, s in self._tracks.items() if s.spec is not None}
+
+    def standing(self) -> frozenset[str]:
+        """The ids of the tracks standing now: seen slower than MOVING_MPS for STANDING_S on end."""
+        return frozenset(tid for tid, s in self._tracks.items()
+                         if s.still_since is not None and s.t_s - s.still_since >= STANDING_S)
 
     @staticmethod
     def _reversal(track_id: str, s: _State, radius_m: float) -> None:

@@ -8,7 +8,8 @@ the goal) with a lateral offset (pull aside, keep to one side of the aisle) and 
 smoothly, corners of the route rounded as a path at that offset goes round them, the robot's own
 speed throughout), and checked against every other agent's predicted future (a known route
 followed along it, corners and patrol reversals included, or a patrol learned from its track; a
-track at constant velocity) with the true radii plus a clearance margin, and against the walls
+track at constant velocity, its margin widening with time, but not once it has been seen standing
+for a while) with the true radii plus a clearance margin, and against the walls
 and machines. The cost is the progress lost, the offset and the speed change, a penalty that is
 larger the sooner a candidate touches something, and the end state's risk against every vehicle,
 also those beyond the horizon's reach. When the nominal candidate (on the route, top speed) is
@@ -40,7 +41,7 @@ from __future__ import annotations
 
 import bisect
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal, NamedTuple
@@ -272,12 +273,14 @@ class SpacetimePlanner:
         self._row_fracs = np.tile(np.array(self._start_fracs), len(self.st.offsets_m))
 
     def decide(self, robots: Sequence[RobotView], movers: Sequence[MoverView], t_effect_s: float,
-               valid_from_s: float | None = None, learned: dict[str, ObstacleSpec] | None = None
-               ) -> list[Decision]:
+               valid_from_s: float | None = None, learned: dict[str, ObstacleSpec] | None = None,
+               standing: Collection[str] = ()) -> list[Decision]:
         """One planning round; one Decision per robot, in input order: plans from ``t_effect_s``,
         valid for ``valid_s`` from ``valid_from_s`` (default: ``t_effect_s``). ``learned``: routes
         learned from the tracks of vehicles whose routes are not known (``workcell_server.patrol``):
-        they are predicted along them and, as for a known route, their margins do not widen."""
+        they are predicted along them and, as for a known route, their margins do not widen.
+        ``standing``: the ids of such tracks that have stood still for a while (the same module):
+        predicted to stand, their margins do not widen either."""
         t_valid = t_effect_s if valid_from_s is None else valid_from_s
         if not robots:
             return []
@@ -287,7 +290,8 @@ class SpacetimePlanner:
         # jointly, by priority (robot id order): each robot plans round the plans of the robots
         # before it (their chosen candidates, or their routes at top speed when not advised) and
         # the constant-velocity prediction of the robots after it
-        sure = np.array([pred.ids[j] in self.known or pred.ids[j] in learned for j in range(len(pred.ids))], dtype=bool)
+        sure = np.array([pred.ids[j] in self.known or pred.ids[j] in learned or pred.ids[j] in standing
+                         for j in range(len(pred.ids))], dtype=bool)
         out: dict[int, Decision] = {}
         for k in sorted(range(len(robots)), key=lambda i: robots[i].id):
             decision, cx, cy = self._one(k, robots[k], pred, fut_x, fut_y, sure, t_effect_s, t_valid)

@@ -48,9 +48,10 @@ class StrategyPlanner:
         own time), not at its expected arrival (``SpacetimeConfig.plan_from``)."""
         return self.strategy == "spacetime" and self.spacetime.send_plan and self.spacetime.plan_from == "next_tick"
 
-    def decide(self, robots, movers, t_effect_s, dt_s, valid_from_s=None, learned=None):
+    def decide(self, robots, movers, t_effect_s, dt_s, valid_from_s=None, learned=None, standing=()):
         """One round: advice from ``t_effect_s``; a space-time plan valid from ``valid_from_s``, with
-        the routes ``learned`` from tracks (``workcell_server.patrol``; the other strategies ignore them)."""
+        the routes ``learned`` from tracks and the tracks ``standing`` (``workcell_server.patrol``;
+        the other strategies ignore both)."""
         planner = self._planners.get(dt_s)
         if planner is None:
             if self.strategy == "paper":
@@ -62,5 +63,5 @@ class StrategyPlanner:
                                            self.arrival_m)
             self._planners[dt_s] = planner
         if isinstance(planner, SpacetimePlanner):
-            return planner.decide(robots, movers, t_effect_s, valid_from_s, learned)
+            return planner.decide(robots, movers, t_effect_s, valid_from_s, learned, standing)
         return planner.decide(robots, movers, t_effect_s)

@@ -113,3 +113,14 @@ def test_a_robot_turns_onto_its_goal_instead_of_circling_it() -> None:
 
     s = run_inprocess(scenario_from_dict(random_scenario(307), "random-0307"), workcell=True, seed=0).summary
     _check_safe_arrival(s, "random-0307")
+
+
+def test_a_person_standing_beside_an_aisle_does_not_close_it() -> None:
+    # fms 31: a person of unknown route walks down the robot's aisle and stays 0.4 m from a machine;
+    # with its margin widened as a track's that may start off (up to 0.4 m), the 1.6 m aisle beside
+    # it looked closed for good and the robot waited there to the timeout. Seen standing, the person
+    # is kept clear of by the margin alone
+    from deploy.fms_suite import fms_scenario
+
+    s = run_inprocess(scenario_from_dict(fms_scenario(31), "fms-0031"), workcell=True, seed=0).summary
+    _check_safe_arrival(s, "fms-0031 seed 0")

@@ -1,5 +1,6 @@
 """Patrols learned from tracks: a shuttle is learned after two reversals and predicted as the
-world moves it; a walker, a corner or a vehicle that leaves its line is not (or is forgotten)."""
+world moves it; a walker, a corner or a vehicle that leaves its line is not (or is forgotten).
+A track that stays still for STANDING_S is standing until it moves."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 from cell.motion import obstacle_state
 from cell.route_prediction import predict
 from cell.scenario import ObstacleSpec
-from workcell_server.patrol import FORGET_S, PatrolLearner
+from workcell_server.patrol import FORGET_S, STANDING_S, PatrolLearner
 
 DT = 0.1
 SHUTTLE = ObstacleSpec(id="op", radius_m=0.25, speed_mps=0.4, waypoints=((11.3, 4.3), (11.3, 5.9)),
@@ -90,3 +91,22 @@ def test_tracks_are_learned_each_on_its_own() -> None:
     assert set(routes) == {"op", "b"}
     assert routes["b"].radius_m == 0.3 and routes["b"].speed_mps == pytest.approx(0.5)
     assert math.dist(*routes["b"].waypoints) == pytest.approx(5.0, abs=0.1)
+
+
+def test_a_track_that_stays_still_is_standing_until_it_moves() -> None:
+    # a person walks 2 m to a machine and stays there (a once route's end)
+    person = ObstacleSpec(id="p", radius_m=0.24, speed_mps=0.5, waypoints=((0.0, 0.0), (2.0, 0.0)), repeat="once",
+                          kind="person")
+    learner = PatrolLearner()
+    watch(learner, person, 0.0, 4.0, "p")  # there at 4 s
+    assert learner.standing() == frozenset()
+    watch(learner, person, 4.1, 4.0 + STANDING_S - 0.2, "p")
+    assert learner.standing() == frozenset()  # still for less than STANDING_S: it may be pausing
+    watch(learner, person, 4.0 + STANDING_S - 0.1, 4.0 + STANDING_S + 0.5, "p")
+    assert learner.standing() == {"p"} and learner.routes() == {}
+    learner.observe("p", 7.0, 2.05, 0.0, 0.5, 0.0, 0.24)  # off again
+    assert learner.standing() == frozenset()
+    learner.observe("p", 7.1, 2.05, 0.0, 0.0, 0.0, 0.24)  # and still again: the clock starts again
+    assert learner.standing() == frozenset()
+    learner.observe("p", 7.1 + FORGET_S + 1.0, 2.05, 0.0, 0.0, 0.0, 0.24)  # unseen for long: forgotten, then fresh
+    assert learner.standing() == frozenset()

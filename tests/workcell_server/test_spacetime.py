@@ -389,3 +389,17 @@ def test_a_patrol_learned_from_a_track_is_predicted_along_it() -> None:
     _, along = p._futures(pred, [walker], {"op": shuttle})
     assert straight[0, -1] == pytest.approx(0.4 * p.st.horizon_s)  # 2.4 m on, past its end
     assert along[0].max() == pytest.approx(0.8) and along[0, -1] < along[0].max()  # it turned back
+
+
+def test_a_track_seen_standing_is_kept_clear_of_by_the_margin_alone() -> None:
+    # a person of unknown route stands 0.9 m beside the robot's line, 1.6 m on: the margin round a
+    # track widens with time (it may start off), by 0.4 m at the most, and the robot's line comes
+    # inside it; seen standing for a while (workcell_server.patrol), the person is kept clear of by
+    # the margin alone (radii 0.49 m + 0.25 m), and the robot is left to its route
+    person = MoverView(id="p", t_s=0.0, x=1.6, y=0.9, vx=0.0, vy=0.0, radius_m=0.24)
+    (wary,) = planner().decide([robot()], [person], 0.0)
+    (d,) = planner().decide([robot()], [person], 0.0, standing={"p"})
+    assert wary.triggered and not d.triggered
+    closer = MoverView(id="p", t_s=0.0, x=1.6, y=0.7, vx=0.0, vy=0.0, radius_m=0.24)
+    (near,) = planner().decide([robot()], [closer], 0.0, standing={"p"})
+    assert near.triggered  # inside the margin itself: advised all the same
