@@ -78,7 +78,6 @@ class PatrolLearner:
             s.still_since = t_s if s.still_since is None else s.still_since
         else:
             s.still_since = None
-        if speed >= MOVING_MPS:
             heading = (vx / speed, vy / speed)
             if s.heading is not None and heading[0] * s.heading[0] + heading[1] * s.heading[1] < _COS_REVERSAL:
                 self._reversal(track_id, s, radius_m)
