@@ -54,6 +54,7 @@ GOAL_CLEAR_M = 0.8  # [m] ... and from its goal; one-way routes also end that fa
 MEET_JITTER_S = 1.0  # [s] std of a vehicle's arrival at the meeting point vs the robot's
 APPROACH_ROOM_M = 2.0  # [m] crossing vehicles come from a side with this much aisle, if there is one
 TRIES = 50  # placement attempts per vehicle
+LAYOUT_DRAWS = 20  # floors drawn for a scene until one has a trip round a corner (fms 419 needs a second)
 DIGITS = 3  # rounding of generated lengths [m] and speeds [m/s]
 
 
@@ -210,8 +211,9 @@ def _block_polygon(b: tuple[float, float, float, float]) -> Polygon:
     return Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
 
 
-def choose_trip(rng: np.random.Generator, ports: list[Port], layout: Layout) -> tuple[Port, Port]:
-    """(start, goal): the set-up station or a port, to a port whose straight line cuts a machine."""
+def choose_trip(rng: np.random.Generator, ports: list[Port], layout: Layout) -> tuple[Port, Port] | None:
+    """(start, goal): the set-up station or a port, to a port whose straight line cuts a machine;
+    None if 100 draws find none (a floor of one machine column beside the set-up station)."""
     machines = [p for p in ports if p.kind == "machine"]
     for _ in range(100):
         start = ports[0] if rng.random() < SETUP_START_P else machines[int(rng.integers(len(machines)))]
@@ -219,7 +221,7 @@ def choose_trip(rng: np.random.Generator, ports: list[Port], layout: Layout) -> 
                  and _needs_a_turn(layout, start, g)]
         if goals:
             return start, goals[int(rng.integers(len(goals)))]
-    raise RuntimeError("no trip with a corner on this layout")  # not met in the first 1000 scenes
+    return None
 
 
 # --------------------------------------------------------------------------- vehicles
@@ -448,9 +450,15 @@ def _kinds(rng: np.random.Generator, n: int) -> list[str]:
 def fms_scenario(index: int, static: bool = False, root_seed: int = FMS_SEED) -> dict[str, Any]:
     """Scene ``index`` of the fms suite in file units; ``static`` drops the vehicles (same draws)."""
     rng = np.random.default_rng([root_seed, index])
-    layout = draw_layout(rng)
-    ports = draw_ports(rng, layout)
-    start, goal = choose_trip(rng, ports, layout)
+    for _ in range(LAYOUT_DRAWS):  # the next draws of the same generator: a scene that has a trip is unchanged
+        layout = draw_layout(rng)
+        ports = draw_ports(rng, layout)
+        trip = choose_trip(rng, ports, layout)
+        if trip is not None:
+            break
+    else:
+        raise RuntimeError(f"fms scene {index}: no floor with a trip round a corner in {LAYOUT_DRAWS} draws")
+    start, goal = trip
     v_max = _r(rng.uniform(*SPEEDS_MPS))
     route = nominal_route(layout, start, goal, v_max)
     ctx = Context(layout, route, np.array([goal.x, goal.y]), [])

@@ -29,6 +29,17 @@ def test_scene_depends_only_on_its_index() -> None:
     assert fms_scenario(7, root_seed=1) != fms_scenario(7)
 
 
+def test_a_scene_whose_first_floor_has_no_trip_round_a_corner_draws_the_next() -> None:
+    # fms 419: its first floor (3 machines, three ports) has no port whose line from the set-up
+    # station or another port cuts a machine, and fms-420 and longer suites could not be made;
+    # the scene now draws its next floor from the same generator (scenes with a trip are unchanged)
+    s = scenario_from_dict(fms_scenario(419), "fms-0419")
+    (robot,) = s.robots
+    swept = LineString([robot.start, robot.goal]).buffer(robot.radius_m)
+    assert any(swept.intersects(Polygon(m.polygon)) for m in s.machines)
+    assert len(generate_suite("fms-421")) == 421
+
+
 def test_suite_names() -> None:
     assert is_suite("fms-200") and is_suite("fms-static-200") and is_suite("random-3")
     assert not is_suite("fms-") and not is_suite("fms-static") and not is_suite("shop_floor")
