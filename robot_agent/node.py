@@ -25,6 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from cell.geometry import sensor_angles, wrap_angle
+from cell.plan_follow import follow_plan, turn_first
 from cell.scenario import SonarSpec
 from protocol import keys
 from protocol.clock import FUTURE_SLACK_S, TickGuard
@@ -43,7 +44,6 @@ from protocol.messages import (
     VelocityCommand,
 )
 from robot_agent.collision_monitor import CollisionMonitor, MonitorConfig
-from robot_agent.plan_follow import follow_plan, turn_first
 from robot_agent.route_follow import RouteFollower
 from robot_agent.speed import turn_reach_speed
 

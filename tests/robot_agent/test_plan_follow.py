@@ -8,11 +8,11 @@ import math
 import pytest
 from pydantic import ValidationError
 
+from cell.plan_follow import CATCH_UP_PER_S, TURN_FIRST_RAD, follow_plan, turn_first
 from protocol import keys
 from protocol.messages import Subgoal, VelocityCommand
 from robot_agent.direct import DirectOutput, DirectPlanner
 from robot_agent.node import AgentNode
-from robot_agent.plan_follow import CATCH_UP_PER_S, TURN_FIRST_RAD, follow_plan, turn_first
 from tests.robot_agent.test_node import CELL, done, frame, node
 
 STRAIGHT = tuple((0.0, 0.2 * k) for k in range(11))  # 1 m/s along +y for 2 s, points 0.2 s apart
