@@ -15,6 +15,10 @@ aside and comes back past its own start is driven out before it is driven back. 
 
     target, cap = follow_plan(plan_t0, plan_dt, xy, v, t=12.3, x=3.0, y=1.0, max_speed_mps=0.5)
     factor, turn = turn_first(target, x=3.0, y=1.0, theta=1.57)  # cap * factor; turn in place by turn
+
+The workcell asks ``track_plan`` where a robot following a plan this way would really be (a
+unicycle turning at its turn rate, not the plan's points): the positions it checks a plan it
+is unsure of against (``workcell_server.spacetime``).
 """
 
 from __future__ import annotations
@@ -36,6 +40,9 @@ CATCH_UP_PER_S = 0.8  # [1/s] speed correction per metre ahead of / behind the p
 # the cart's lane and stopped there, the plan's speed being for a point 1.5 m behind it)
 WINDOW_M = 1.0
 TURN_FIRST_RAD = math.radians(90.0)  # [rad] heading error to the point steered at beyond which it turns in place
+# [1/s] turn rate per radian of heading error to the point steered at, in ``track_plan`` (the
+# agent's subgoal tracking gain, robot_agent/data/planner.yaml; its sonar avoidance left out)
+TRACK_TURN_GAIN_PER_S = 3.0
 
 
 def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequence[float], t: float, x: float,
@@ -78,3 +85,34 @@ def turn_first(target: Sequence[float], x: float, y: float, theta: float,
     err = wrap_angle(math.atan2(target[1] - y, target[0] - x) - theta)
     factor = min(1.0, max(0.0, 2.0 - 2.0 * abs(err) / turn_first_rad))
     return factor, (err if abs(err) > 0.5 * turn_first_rad else None)
+
+
+def track_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequence[float], x: float, y: float,
+               theta: float, speed_mps: float, max_speed_mps: float, max_turn_rate_radps: float,
+               max_accel_mps2: float, tick_s: float, ticks: int, every: int = 1,
+               turn_gain_per_s: float = TRACK_TURN_GAIN_PER_S) -> np.ndarray:
+    """Where a unicycle following the plan from sim time ``t0_s`` by ``follow_plan`` and
+    ``turn_first`` is: ``(ticks // every, 2)`` positions [m] after every ``every`` of ``ticks``
+    ticks of ``tick_s`` [s]. Each tick it steers at ``follow_plan``'s point at
+    ``turn_gain_per_s`` per radian of heading error (up to ``max_turn_rate_radps``), its speed
+    goes towards the cap times ``turn_first``'s factor at up to ``max_accel_mps2`` (inf: at
+    once), and it moves on its new heading.
+
+    Args:
+        t0_s, dt_s, xy, v: the plan, as for ``follow_plan``.
+        x, y, theta, speed_mps: the robot's pose [m, m, rad] and speed [m/s] at ``t0_s``.
+    """
+    out = np.empty((ticks // every, 2))
+    for k in range(1, ticks + 1):
+        t = t0_s + (k - 1) * tick_s
+        target, cap = follow_plan(t0_s, dt_s, xy, v, t, x, y, max_speed_mps)
+        factor, _ = turn_first(target, x, y, theta)
+        err = wrap_angle(math.atan2(target[1] - y, target[0] - x) - theta)
+        omega = max(-max_turn_rate_radps, min(max_turn_rate_radps, turn_gain_per_s * err))
+        dv = max_accel_mps2 * tick_s
+        speed_mps = speed_mps + max(-dv, min(dv, cap * factor - speed_mps))
+        theta = theta + omega * tick_s
+        x, y = x + speed_mps * math.cos(theta) * tick_s, y + speed_mps * math.sin(theta) * tick_s
+        if k % every == 0:
+            out[k // every - 1] = (x, y)
+    return out

@@ -23,9 +23,12 @@ clear of everyone (not one that sends a robot at over half its top speed back th
 it would stop to turn round, and the next round drop the way); the next rounds keep that way
 while the robot is on it and it stays clear, or, when no clear way is found, while it touches
 nobody and comes inside the margins no sooner than the best candidate. Where even the best
-candidate touches someone (the candidates keep to the route's direction, which a robot facing
-the other way must first turn round for), arcs from the robot's own heading (a speed and a turn
-rate held for a while, then a stop) give the way that touches nobody, if one does.
+candidate touches someone, the search looks again with half the margin, the tracks' widening
+left out, and that way is taken if the robot, following it as the unicycle it is (turning first
+where the way sets off across its heading), touches nobody; else (the candidates keep to the
+route's direction, which a robot facing the other way must first turn round for) arcs from the
+robot's own heading (a speed and a turn rate held for a while, then a stop) give the way that
+touches nobody, if one does.
 
 Why this method: the paper's index sees one step ahead and ignores radii and walls, so it can
 only turn away; velocity obstacles with a horizon know radii but not the aisle; a full
@@ -51,6 +54,7 @@ import shapely
 from pydantic import BaseModel, ConfigDict, Field
 
 from cell.geometry import clamp
+from cell.plan_follow import track_plan
 from cell.polyline import cumulative_length, project
 from cell.route_prediction import predict as predict_along_route
 from cell.routing import NoRouteError
@@ -126,6 +130,11 @@ class SpacetimeConfig(BaseModel):
     plan_from: Literal["arrival", "next_tick"] = "next_tick"
     escape: bool = True  # where every candidate comes inside the margin, try the escape search
     escape_wall_margin_m: float = Field(0.15, ge=0.0)  # [m] its way keeps this from walls and machines
+    # where it finds no way, it looks again keeping this fraction of the margin from everyone (the
+    # tracks' widening left out) and the wall margin from walls, when even the best candidate
+    # touches someone: that way is taken if the robot, following it as a unicycle
+    # (cell.plan_follow.track_plan), touches nobody (None: no second look)
+    escape_relaxed_frac: float | None = Field(0.5, ge=0.0, le=1.0)
 
 
 def _goes_back(robot: RobotView, t: np.ndarray, pts: np.ndarray) -> bool:
@@ -262,7 +271,7 @@ class SpacetimePlanner:
         self._start_fracs = self.st.speed_fracs + ((max(self.st.speed_fracs),) if self.st.pull_over else ())
         self._profiles = len(self._start_fracs)
         self._nominal = self._nominal_of(self.st, self._profiles)
-        self._escapes: dict[float, EscapeSearch] = {}  # robot radius -> its escape search
+        self._escapes: dict[tuple[float, float], EscapeSearch] = {}  # (robot radius, wall margin) -> its search
         self.escapes: dict[str, int] = {}  # robot id -> decisions that took the escape search's way
         # robot id -> (t0, (N+1, 2) positions from t0) of the escape way taken in the round before,
         # None where it was advised a candidate: a key for every robot advised in the round before
@@ -418,6 +427,13 @@ class SpacetimePlanner:
                 # inside them no sooner than the best candidate: held (a robot sent another way
                 # each round, in the squeeze of a vehicle passing, follows none and is hit)
                 way, clear = kept.way, False
+            if way is None and self.st.escape_relaxed_frac is not None and touch[best] < NEVER_S:
+                # even the best candidate touches someone: a way with less margin, if the robot
+                # can drive it touching nobody
+                relaxed = self._relaxed(robot, float(pred.theta[me]), pred, near, fut_x, fut_y, sure, x, y, v, t_eff,
+                                        field)
+                if relaxed is not None:
+                    way, clear = relaxed, False
             if way is None and touch[best] < NEVER_S:
                 # even the best candidate touches someone: an arc from the robot's heading that
                 # touches nobody, if there is one (it stops where the route's ways cannot reach)
@@ -437,6 +453,31 @@ class SpacetimePlanner:
                         cost=float(cost[best]), subgoal=sub, advised_speed_mps=speed,
                         valid_until_s=t_valid + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
+
+    def _relaxed(self, robot: RobotView, theta: float, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
+                 sure: np.ndarray, x: float, y: float, v: float, t_eff: float,
+                 field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray | None:
+        """Where no way keeps the margins and even the best candidate touches someone: the escape
+        search's way with less margin (``relaxed``), if the robot following it
+        (``cell.plan_follow.track_plan``, from its heading and speed) touches nobody; else None.
+        (fms 134 at 200 ms: a cart overtaking in a 1.7 m aisle, a person crossing ahead and
+        stopping at the wall; fms 70: a cart coming down behind and a vehicle up ahead, the robot
+        between their lanes. With the full margins nothing was free, and the best candidate ran
+        ahead of the cart and was hit.)"""
+        way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v, relaxed=True)
+        if way is None:
+            return None
+        if robot.v > NO_WAY_BACK_FRAC * robot.max_speed_mps and _goes_back(
+                robot, np.concatenate(([0.0], self._t)), np.vstack(([[x, y]], way))):
+            return None
+        plan = self._plan(way[:, 0], way[:, 1], x, y, t_eff)
+        every = max(int(round(self.st.step_s / self.dt_s)), 1)
+        driven = track_plan(plan.t0_s, plan.dt_s, plan.xy, plan.v, x, y, theta, v, robot.max_speed_mps,
+                            robot.max_turn_rate_radps, robot.max_accel_mps2 or math.inf, self.dt_s,
+                            every * len(self._t), every)
+        _, hard, _, _, _ = self._contacts(driven[None, :, 0], driven[None, :, 1], pred, near, fut_x, fut_y, sure,
+                                          robot.radius_m, x, y, 0, risk=False, field=field)
+        return way if hard[0] == NEVER_S else None
 
     def _arc(self, robot: RobotView, theta: float, pred: Prediction, near: np.ndarray, fut_x: np.ndarray,
              fut_y: np.ndarray, sure: np.ndarray, x: float, y: float, v: float,
@@ -505,23 +546,31 @@ class SpacetimePlanner:
         return _Kept(np.stack([wx, wy], -1), float(first[0]), float(hard[0]))
 
     def _escape(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
-                sure: np.ndarray, x: float, y: float, v: float) -> np.ndarray | None:
+                sure: np.ndarray, x: float, y: float, v: float, relaxed: bool = False) -> np.ndarray | None:
         """The escape search's way (N, 2) for a robot none of whose candidates keeps the margin
-        (``workcell_server.escape``), with the same margins; None without one or without a layout."""
+        (``workcell_server.escape``), with the same margins (``relaxed``: ``escape_relaxed_frac`` of
+        the margin alone, and the wall margin); None without one or without a layout."""
         if not self.st.escape or self.routes is None:
             return None
-        search = self._escapes.get(robot.radius_m)
+        st = self.st
+        wall_m = min(st.wall_margin_m, st.escape_wall_margin_m) if relaxed else st.escape_wall_margin_m
+        search = self._escapes.get((robot.radius_m, wall_m))
         if search is None:
             obstacles = self.routes.layout.obstacles
             if obstacles.is_empty:
                 return None
             x0, y0, x1, y1 = obstacles.bounds
-            search = self._escapes[robot.radius_m] = EscapeSearch(
-                obstacles, (x0 - 0.5, y0 - 0.5, x1 + 0.5, y1 + 0.5), robot.radius_m, self.st.escape_wall_margin_m)
+            search = self._escapes[(robot.radius_m, wall_m)] = EscapeSearch(
+                obstacles, (x0 - 0.5, y0 - 0.5, x1 + 0.5, y1 + 0.5), robot.radius_m, wall_m)
         t = np.concatenate(([0.0], self._t))
         fx = np.concatenate((pred.x[near][:, None], fut_x[near]), axis=1)
         fy = np.concatenate((pred.y[near][:, None], fut_y[near]), axis=1)
-        reach = robot.radius_m + pred.radius_m[near][:, None] + self._margins(pred, near, sure, t)
+        if relaxed:
+            assert st.escape_relaxed_frac is not None
+            margins = st.escape_relaxed_frac * self._margins(pred, near, np.ones_like(sure), t)
+        else:
+            margins = self._margins(pred, near, sure, t)
+        reach = robot.radius_m + pred.radius_m[near][:, None] + margins
         return search.plan(x, y, v, robot.goal, robot.max_speed_mps, robot.max_accel_mps2 or math.inf, t, fx, fy,
                            reach, self._t)
 

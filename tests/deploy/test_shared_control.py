@@ -124,3 +124,17 @@ def test_a_person_standing_beside_an_aisle_does_not_close_it() -> None:
 
     s = run_inprocess(scenario_from_dict(fms_scenario(31), "fms-0031"), workcell=True, seed=0).summary
     _check_safe_arrival(s, "fms-0031 seed 0")
+
+
+@pytest.mark.parametrize("index", [70, 134])
+def test_a_robot_squeezed_between_vehicles_in_an_aisle_gets_out_of_their_way(index: int) -> None:
+    # over 200 ms / 10 % loss, link seed 0. fms 134: a cart comes up behind the robot in a 1.7 m
+    # aisle while a person crosses ahead and stops at the wall; fms 70: a cart comes down behind and
+    # a vehicle up ahead, the robot between their lanes. No way kept the full margins, and the best
+    # candidate ran ahead of the cart (134) or waited in the vehicle's lane (70) and was hit. With half
+    # the margin the escape search finds the wall side, which the robot can turn onto in time
+    from deploy.fms_suite import fms_scenario
+
+    s = run_inprocess(scenario_from_dict(fms_scenario(index), f"fms-{index:04d}"), workcell=True, seed=0,
+                      **IMPAIRED).summary
+    _check_safe_arrival(s, f"fms-{index:04d} seed 0 impaired")

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from cell.plan_follow import CATCH_UP_PER_S, TURN_FIRST_RAD, follow_plan, turn_first
+from cell.plan_follow import CATCH_UP_PER_S, TURN_FIRST_RAD, follow_plan, track_plan, turn_first
 from protocol import keys
 from protocol.messages import Subgoal, VelocityCommand
 from robot_agent.direct import DirectOutput, DirectPlanner
@@ -62,6 +63,35 @@ def test_a_robot_facing_away_from_the_plan_turns_before_it_drives() -> None:
     assert turn_first((0.0, 1.0), 0.0, 0.0, 0.0) == (0.0, pytest.approx(math.pi / 2))  # turn left, do not drive
     factor, turn = turn_first((0.0, 1.0), 0.0, 0.0, -math.pi / 2 + 0.1)
     assert factor == 0.0 and turn == pytest.approx(math.pi - 0.1)  # the short way round: to the left
+
+
+def test_a_tracked_robot_drives_the_plan_within_its_speed_acceleration_and_turn_rate() -> None:
+    # 0.4 m/s along +x for 3 s from rest, facing along it: it falls behind at first (0.5 m/s^2),
+    # catches up, and keeps to the line (overrunning the plan's end a little, it turns back round
+    # there); every tick within the top speed
+    xy = [(0.08 * k, 0.0) for k in range(16)]
+    v = (0.4,) * 15 + (0.0,)
+    at = track_plan(0.0, 0.2, xy, v, 0.0, 0.0, 0.0, 0.0, 0.5, math.radians(100), 0.5, 0.1, 40)
+    assert at.shape == (40, 2) and np.abs(at[:, 1]).max() < 0.05
+    assert at[1, 0] < 0.08 and at[-1, 0] == pytest.approx(1.2, abs=0.1)  # behind at 0.2 s, at the end at 4 s
+    step = np.hypot(*np.diff(np.vstack(([0.0, 0.0], at)), axis=0).T)
+    assert step.max() <= 0.5 * 0.1 + 1e-9
+    # every second tick only: the same positions
+    assert np.array_equal(track_plan(0.0, 0.2, xy, v, 0.0, 0.0, 0.0, 0.0, 0.5, math.radians(100), 0.5, 0.1, 40, 2),
+                          at[1::2])
+
+
+def test_a_tracked_robot_facing_across_the_plan_turns_before_it_follows() -> None:
+    # the plan goes up +y at 0.4 m/s; the robot faces +x: it turns (at most 100 deg/s) before it
+    # drives, so it is late and slow to leave the start, where the plan's points are not
+    xy = [(0.0, 0.08 * k) for k in range(16)]
+    v = (0.4,) * 15 + (0.0,)
+    at = track_plan(0.0, 0.2, xy, v, 0.0, 0.0, 0.0, 0.0, 0.5, math.radians(100), 0.5, 0.1, 40)
+    assert np.hypot(*at[4]) < 0.05  # 0.5 s in: still about where it stood (the plan: 0.2 m up)
+    assert abs(at[-1, 0]) < 0.05 and at[-1, 1] == pytest.approx(1.2, abs=0.1)  # on the plan's line by its end
+    heading = np.arctan2(*np.diff(at, axis=0).T[::-1])
+    moving = np.hypot(*np.diff(at, axis=0).T) > 1e-6
+    assert np.abs(np.diff(heading[moving])).max() <= math.radians(100) * 0.1 + 1e-6  # within the turn rate
 
 
 class Straight(DirectPlanner):

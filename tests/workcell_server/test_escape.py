@@ -214,3 +214,33 @@ def test_the_arcs_are_what_a_unicycle_can_drive() -> None:
     first = np.angle(np.exp(1j * (heading[:, 0] - theta)))
     assert (np.abs(first) <= me.max_turn_rate_radps * dt).all()  # off along its heading, within a step's turn
     assert (speed[:, -1] < 1e-9).all()  # stopped
+
+
+def test_a_bay_too_shallow_for_the_margin_is_pulled_into_with_half_of_it() -> None:
+    """The same aisle and cart, but the bay only 0.65 m deep: in it, the robot keeps at most 0.2 m
+    from the cart beyond the radii, less than the 0.25 m margin, so no way keeps the margins, and
+    every candidate in the aisle is hit. The second look, with half the margin, finds the bay; the
+    robot, at rest and facing down the aisle, can turn into it in time: it is sent there, said to
+    be a fallback (inside the margin), and keeps clear of the cart and the walls. Without the
+    second look it is sent on down the aisle, where the cart runs into it."""
+    shallow = Layout.from_geometry(walls=[
+        [(-4.0, -0.55), (12.0, -0.55)],
+        [(-4.0, 0.55), (1.5, 0.55), (1.5, 1.2), (2.7, 1.2), (2.7, 0.55), (12.0, 0.55)],
+    ])
+    cart = MoverView(id="cart", t_s=0.0, x=-2.0, y=0.0, vx=0.8, vy=0.0, radius_m=0.3)
+    gaps = {}
+    for frac in (0.5, None):
+        routes = RouteManager(shallow)
+        routes.update(0.0, [RobotSituation(id="amr1", t_s=0.0, x=1.0, y=0.0, goal=GOAL, radius_m=0.25,
+                                           max_speed_mps=0.4, route_version=0, advised=False, done=False)])
+        p = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(escape_relaxed_frac=frac), routes,
+                             {"cart": CART})
+        (d,) = p.decide([robot(v=0.0)], [cart], 0.0)
+        assert d.triggered and d.fallback and d.plan is not None
+        xy = np.array(d.plan.xy)
+        t = d.plan.dt_s * np.arange(len(xy))
+        gaps[frac] = np.hypot(xy[:, 0] - (-2.0 + 0.8 * t), xy[:, 1]).min() - (0.25 + 0.3)
+        if frac is not None:
+            assert p.escapes == {"amr1": 1} and xy[:, 1].max() > 0.55  # into the bay
+            assert (shallow.clearance(xy[:, 0], xy[:, 1], 1.0) >= 0.25).all()
+    assert gaps[0.5] >= 0.5 * 0.25 - 0.1 and gaps[None] < 0.0  # half the margin, to within the grid; hit
