@@ -10,8 +10,10 @@ A packet that is late changes nothing: its plan is looked up at the robot's time
 time it arrived. A robot that faces away from the point it steers at turns towards it first
 (``turn_first``): a plan that goes back the way the robot came (an escape into a bay behind it) is
 not driven as a wide loop at speed through what the plan keeps clear of. Where the robot is on
-the plan is looked for within ``window_m`` of where the plan wants it now, so a plan that pulls
-aside and comes back past its own start is driven out before it is driven back. Pure numpy, no bus.
+the plan is looked for within ``window_m`` of where the plan wants it now and within
+``window_s`` of the plan's time, so a plan that pulls aside and comes back past its own start,
+or waits and comes back out beside its way in, is driven out before it is driven back. Pure
+numpy, no bus.
 
     target, cap = follow_plan(plan_t0, plan_dt, xy, v, t=12.3, x=3.0, y=1.0, max_speed_mps=0.5)
     factor, turn = turn_first(target, x=3.0, y=1.0, theta=1.57)  # cap * factor; turn in place by turn
@@ -39,6 +41,11 @@ CATCH_UP_PER_S = 0.8  # [1/s] speed correction per metre ahead of / behind the p
 # place a robot still on its way out on its way back (fms 282: it steered down the way back into
 # the cart's lane and stopped there, the plan's speed being for a point 1.5 m behind it)
 WINDOW_M = 1.0
+# [s] ... and within the part of the plan from this long before the robot's time to this long after:
+# a plan that pulls aside to a wall, waits there and comes back out along a line 0.2 m from its way
+# in has both within 1 m (fms 134, link seed 134: the robot, short of the wall, was placed on the way
+# back out, ahead of the plan, and stopped where a cart passing clipped it)
+WINDOW_S = 1.0
 TURN_FIRST_RAD = math.radians(90.0)  # [rad] heading error to the point steered at beyond which it turns in place
 # [1/s] turn rate per radian of heading error to the point steered at, in ``track_plan`` (the
 # agent's subgoal tracking gain, robot_agent/data/planner.yaml; its sonar avoidance left out)
@@ -48,7 +55,7 @@ TRACK_TURN_GAIN_PER_S = 3.0
 def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequence[float], t: float, x: float,
                 y: float, max_speed_mps: float, lookahead_s: float = LOOKAHEAD_S,
                 min_lookahead_m: float = MIN_LOOKAHEAD_M, catch_up_per_s: float = CATCH_UP_PER_S,
-                window_m: float = WINDOW_M) -> tuple[tuple[float, float], float]:
+                window_m: float = WINDOW_M, window_s: float = WINDOW_S) -> tuple[tuple[float, float], float]:
     """The point to steer at [m] and the speed cap [m/s] at sim time ``t`` from position (x, y).
 
     Args:
@@ -64,7 +71,9 @@ def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequ
     times = t0_s + dt_s * np.arange(len(pts))
     s_plan = float(np.interp(t, times, cum))  # [m] where the plan wants the robot now
     s_ahead = float(np.interp(t + lookahead_s, times, cum))
-    s_me = project(pts, cum, (x, y), s_plan - window_m, s_plan + window_m)
+    lo = max(s_plan - window_m, float(np.interp(t - window_s, times, cum)))
+    hi = min(s_plan + window_m, float(np.interp(t + window_s, times, cum)))
+    s_me = project(pts, cum, (x, y), lo, hi)
     total = float(cum[-1])
     s_target = min(max(s_ahead, s_me + min_lookahead_m), total)
     target = point_at(pts, cum, s_target) if total > 0.0 else (float(pts[-1, 0]), float(pts[-1, 1]))

@@ -51,8 +51,25 @@ def test_a_plan_that_comes_back_past_its_start_is_driven_out_first() -> None:
     assert (tx, ty) == pytest.approx((0.0, 0.45)) and cap == pytest.approx(0.5)  # up, at the plan's speed
     # searched over the whole plan it would steer along +x, and stop: the plan's point is 2 m behind
     (tx, ty), cap = follow_plan(0.0, 0.2, xy, (0.5,) * len(xy), t=0.1, x=0.03, y=0.0, max_speed_mps=0.5,
-                                window_m=math.inf)
+                                window_m=math.inf, window_s=math.inf)
     assert ty == pytest.approx(0.0) and tx > 0.3 and cap == 0.0
+
+
+def test_a_plan_that_waits_and_comes_back_out_beside_its_way_in_is_driven_in_first() -> None:
+    # in to a wall at (0.4, 0) from (1.0, 0.3) in 1.2 s, a wait of 3 s, and back out along y = 0:
+    # 2 s in, the robot short of the wall (0.65, 0.02) is beside the way out, which passes within
+    # 1 m of the plan's point; placed on it, the robot was ahead of the plan and stopped there
+    # (fms 134, link seed 134: where a cart passing clipped it)
+    way_in = [(1.0 - 0.1 * k, 0.3 - 0.05 * k) for k in range(7)]
+    wait = [(0.4, 0.0)] * 15
+    way_out = [(0.4 + 0.1 * k, 0.0) for k in range(1, 7)]
+    xy = way_in + wait + way_out
+    v = [0.56] * 6 + [0.0] * 15 + [0.5] * 6
+    v.append(0.0)
+    _, cap = follow_plan(0.0, 0.2, xy, v, t=2.0, x=0.65, y=0.02, max_speed_mps=0.5)
+    assert cap > 0.05  # behind the plan, on the way in: it drives on to the wall
+    _, stuck = follow_plan(0.0, 0.2, xy, v, t=2.0, x=0.65, y=0.02, max_speed_mps=0.5, window_s=math.inf)
+    assert stuck == 0.0  # placed on the way out, by length alone
 
 
 def test_a_robot_facing_away_from_the_plan_turns_before_it_drives() -> None:
