@@ -418,8 +418,7 @@ class SpacetimePlanner:
             way = kept.way if kept is not None and kept.first == NEVER_S else None
             if way is None:
                 way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v)
-                if way is not None and robot.v > NO_WAY_BACK_FRAC * robot.max_speed_mps and _goes_back(
-                        robot, np.concatenate(([0.0], self._t)), np.vstack(([[x, y]], way))):
+                if way is not None and self._sends_back(robot, way, x, y):
                     way = None
             if way is None and kept is not None and kept.hard == NEVER_S and (touch[best] < NEVER_S or
                                                                              kept.first >= contact[best]):
@@ -454,6 +453,12 @@ class SpacetimePlanner:
                         valid_until_s=t_valid + self.st.valid_s, fallback=fallback, plan=plan,
                         **base), bx, by
 
+    def _sends_back(self, robot: RobotView, way: np.ndarray, x: float, y: float) -> bool:
+        """Whether the escape way (N, 2) from (x, y) sends a robot at over NO_WAY_BACK_FRAC of its top
+        speed back the way it came (it would stop to turn round, and the next round drop the way)."""
+        return robot.v > NO_WAY_BACK_FRAC * robot.max_speed_mps and _goes_back(
+            robot, np.concatenate(([0.0], self._t)), np.vstack(([[x, y]], way)))
+
     def _relaxed(self, robot: RobotView, theta: float, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
                  sure: np.ndarray, x: float, y: float, v: float, t_eff: float,
                  field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray | None:
@@ -465,10 +470,7 @@ class SpacetimePlanner:
         between their lanes. With the full margins nothing was free, and the best candidate ran
         ahead of the cart and was hit.)"""
         way = self._escape(robot, pred, near, fut_x, fut_y, sure, x, y, v, relaxed=True)
-        if way is None:
-            return None
-        if robot.v > NO_WAY_BACK_FRAC * robot.max_speed_mps and _goes_back(
-                robot, np.concatenate(([0.0], self._t)), np.vstack(([[x, y]], way))):
+        if way is None or self._sends_back(robot, way, x, y):
             return None
         plan = self._plan(way[:, 0], way[:, 1], x, y, t_eff)
         every = max(int(round(self.st.step_s / self.dt_s)), 1)
