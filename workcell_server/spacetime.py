@@ -135,6 +135,16 @@ class SpacetimeConfig(BaseModel):
     # touches someone: that way is taken if the robot, following it as a unicycle
     # (cell.plan_follow.track_plan), touches nobody (None: no second look)
     escape_relaxed_frac: float | None = Field(0.5, ge=0.0, le=1.0)
+    # [m] a way off the candidates that comes closer to someone than both radii and this is taken
+    # to touch them (the escape way held from round to round, the arcs from the robot's heading,
+    # the relaxed way as the robot would drive it): the robot drives such a way to within a few
+    # centimetres, not to the millimetre (its report's age over the link, its turn onto the way,
+    # its sonar monitor stopping it short of a wall), so one that misses by a centimetre is a
+    # collision all the same (fms 506 and 589 at 200 ms: the robot 2-10 cm short of a way that
+    # waited beside a vehicle's lane, touched by 3-15 mm). The candidates' own touch keeps the
+    # true radii (with the slack there too, fms 0-399 at 200 ms with each scene's own link seed
+    # collided in 3 runs against 1)
+    touch_slack_m: float = Field(0.03, ge=0.0)
 
 
 def _goes_back(robot: RobotView, t: np.ndarray, pts: np.ndarray) -> bool:
@@ -478,7 +488,8 @@ class SpacetimePlanner:
                             robot.max_turn_rate_radps, robot.max_accel_mps2 or math.inf, self.dt_s,
                             every * len(self._t), every)
         _, hard, _, _, _ = self._contacts(driven[None, :, 0], driven[None, :, 1], pred, near, fut_x, fut_y, sure,
-                                          robot.radius_m, x, y, 0, risk=False, field=field)
+                                          robot.radius_m, x, y, 0, risk=False, field=field,
+                                          slack_m=self.st.touch_slack_m)
         return way if hard[0] == NEVER_S else None
 
     def _arc(self, robot: RobotView, theta: float, pred: Prediction, near: np.ndarray, fut_x: np.ndarray,
@@ -489,7 +500,8 @@ class SpacetimePlanner:
         nearest the goal); None if every one touches someone."""
         ax, ay = self._arcs(robot, theta, x, y, v)
         _, hard, depth, _, _ = self._contacts(ax, ay, pred, near, fut_x, fut_y, sure, robot.radius_m, x, y, 0,
-                                              risk=False, done=self._arrived(ax, ay, robot), field=field)
+                                              risk=False, done=self._arrived(ax, ay, robot), field=field,
+                                              slack_m=self.st.touch_slack_m)
         ok = np.flatnonzero(hard == NEVER_S)
         if not ok.size:
             return None
@@ -544,7 +556,7 @@ class SpacetimePlanner:
         if robot.v > KEEP_MOVING_MPS and _goes_back(robot, t - t_eff, pts):
             return None  # it asks a robot under way to go back: a unicycle cannot, so look again
         first, hard, _, _, _ = self._contacts(wx[None], wy[None], pred, near, fut_x, fut_y, sure, robot.radius_m, x, y,
-                                              0, risk=False)
+                                              0, risk=False, slack_m=self.st.touch_slack_m)
         return _Kept(np.stack([wx, wy], -1), float(first[0]), float(hard[0]))
 
     def _escape(self, robot: RobotView, pred: Prediction, near: np.ndarray, fut_x: np.ndarray, fut_y: np.ndarray,
@@ -711,10 +723,11 @@ class SpacetimePlanner:
                   fut_x: np.ndarray, fut_y: np.ndarray, sure: np.ndarray, radius_m: float,
                   x0: float, y0: float, nominal: int, risk: bool = True, done: np.ndarray | None = None,
                   field: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
-                  end_others: np.ndarray | None = None
+                  end_others: np.ndarray | None = None, slack_m: float = 0.0
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
         """Per candidate: the first time [s] it comes inside the margins (inf: never), the first
-        time it touches with the true radii (a real contact), the time-weighted penetration
+        time it touches (a real contact: closer than both radii and ``slack_m`` to an agent, or a
+        wall at the robot's radius), the time-weighted penetration
         [m s] and the end-state risk in [0, 1] (see ``_terminal``; zeros unless ``risk``); and who
         the candidate of row ``nominal`` meets first before it arrives. ``sure`` (A,): the agents
         whose futures are known (a route or a plan), the others' margins grow with time. ``done``
@@ -733,7 +746,7 @@ class SpacetimePlanner:
             fx, fy, margin, reach = self._field(pred, others, fut_x, fut_y, sure, radius_m) if field is None else field
             gap = np.hypot(px[None] - fx, py[None] - fy) - reach  # (A', K, N) [m]
             np.maximum(pen, np.maximum(-gap, 0.0).max(axis=0), out=pen)
-            np.maximum(hard, np.maximum(-(gap + margin), 0.0).max(axis=0), out=hard)
+            np.maximum(hard, np.maximum(slack_m - (gap + margin), 0.0).max(axis=0), out=hard)
             nom = (gap[:, nominal] < 0.0) & live[None, :]  # (A', N): nobody met after arriving is named
             if nom.any():
                 n_first = int(np.argmax(nom.any(axis=0)))

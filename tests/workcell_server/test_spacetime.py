@@ -156,6 +156,25 @@ def test_walls_count_as_contacts() -> None:
     assert np.all(np.isfinite(contact[wide]))  # every wide swerve touches a wall
 
 
+@pytest.mark.parametrize("miss_m, slack_m, touches", [(0.01, 0.03, True), (0.05, 0.03, False), (0.01, 0.0, False)])
+def test_a_held_way_that_misses_a_vehicle_by_less_than_the_touch_slack_touches_it(miss_m: float, slack_m: float,
+                                                                                    touches: bool) -> None:
+    # the escape way of the round before waits beside the lane of a cart coming down it: a robot
+    # is never exactly where its way says, so a miss of 1 cm is taken for the contact it would be
+    # (fms 506 and 589 at 200 ms), and such a way is not held
+    p = SpacetimePlanner(load_workcell_config(), 0.1, SpacetimeConfig(touch_slack_m=slack_m), None, {})
+    cart = MoverView(id="cart", t_s=0.0, x=4.0, y=0.0, vx=-0.4, vy=0.0, radius_m=0.3)
+    y = 0.25 + 0.3 + miss_m
+    p._ways_kept["amr1"] = (0.0, np.tile([2.0, y], (len(p._t) + 1, 1)))
+    kept = p._kept_way(robot(x=2.0, v=0.0), p_pred(p), np.array([0]), *p_futures(p, cart), np.zeros(2, bool), 2.0,
+                       y, 0.0)
+    assert kept is not None and np.isfinite(kept.first)  # inside the margin either way
+    assert np.isfinite(kept.hard) == touches
+    _, hard, _, _, _ = p._contacts(kept.way[None, :, 0], kept.way[None, :, 1], p_pred(p), np.array([0]),
+                                   *p_futures(p, cart), np.zeros(2, bool), 0.25, 2.0, y, 0, risk=False)
+    assert not np.isfinite(hard[0])  # the candidates' own touch: the true radii
+
+
 def test_who_is_met_after_arriving_is_not_named() -> None:
     # the nominal candidate meets the head-on cart at some step: where it has arrived by then, the
     # cart is neither a contact nor the one the advice names (nor a robot to keep right for)
