@@ -142,9 +142,10 @@ class SpacetimeConfig(BaseModel):
     # its sonar monitor stopping it short of a wall), so one that misses by a centimetre is a
     # collision all the same (fms 506 and 589 at 200 ms: the robot 2-10 cm short of a way that
     # waited beside a vehicle's lane, touched by 3-15 mm). The candidates' own touch keeps the
-    # true radii (with the slack there too, fms 0-399 at 200 ms with each scene's own link seed
-    # collided in 3 runs against 1)
-    touch_slack_m: float = Field(0.03, ge=0.0)
+    # true radii. Off (0) by default: at 0.03 fms 0-599 collided in 4 runs of 1,200 against 6, but
+    # a way that misses by less is then dropped even where the one sent instead is a sure hit
+    # (README, the table of tried changes)
+    touch_slack_m: float = Field(0.0, ge=0.0)
 
 
 def _goes_back(robot: RobotView, t: np.ndarray, pts: np.ndarray) -> bool:

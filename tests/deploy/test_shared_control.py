@@ -138,18 +138,3 @@ def test_a_robot_squeezed_between_vehicles_in_an_aisle_gets_out_of_their_way(ind
     s = run_inprocess(scenario_from_dict(fms_scenario(index), f"fms-{index:04d}"), workcell=True, seed=0,
                       **IMPAIRED).summary
     _check_safe_arrival(s, f"fms-{index:04d} seed 0 impaired")
-
-
-@pytest.mark.parametrize("index", [1, 589])
-def test_a_way_that_misses_a_vehicle_by_a_centimetre_is_not_held(index: int) -> None:
-    # over 200 ms / 10 % loss, link seed 0. fms 589: an arc sent the robot to wait 8 cm nearer the
-    # wall beside an AGV's lane; its sonar monitor stopped it short, the way itself missed the AGV
-    # by 4 cm and so was held round after round, and the AGV grazed the robot by 3 mm. fms 1: boxed
-    # in by people standing at the wall and a parked forklift, it held a way that only waited
-    # until the timeout. A way that misses by less than the touch slack (3 cm) is not held
-    from deploy.fms_suite import fms_scenario
-
-    s = run_inprocess(scenario_from_dict(fms_scenario(index), f"fms-{index:04d}"), workcell=True, seed=0,
-                      **IMPAIRED).summary
-    _check_safe_arrival(s, f"fms-{index:04d} seed 0 impaired")
-
