@@ -65,10 +65,23 @@ def follow_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequ
         x, y: the robot's position [m].
         max_speed_mps: the robot's top speed (the cap never exceeds it).
     """
+    return _follow(_plan_arrays(t0_s, dt_s, xy, v), t, x, y, max_speed_mps, lookahead_s, min_lookahead_m,
+                   catch_up_per_s, window_m, window_s)
+
+
+def _plan_arrays(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Sequence[float]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A plan as ``_follow`` reads it: points (N, 2), speeds, arc lengths and times (N,)."""
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
-    speeds = np.asarray(v, dtype=np.float64)
-    cum = cumulative_length(pts)
-    times = t0_s + dt_s * np.arange(len(pts))
+    return pts, np.asarray(v, dtype=np.float64), cumulative_length(pts), t0_s + dt_s * np.arange(len(pts))
+
+
+def _follow(plan: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], t: float, x: float, y: float,
+            max_speed_mps: float, lookahead_s: float = LOOKAHEAD_S, min_lookahead_m: float = MIN_LOOKAHEAD_M,
+            catch_up_per_s: float = CATCH_UP_PER_S, window_m: float = WINDOW_M,
+            window_s: float = WINDOW_S) -> tuple[tuple[float, float], float]:
+    """``follow_plan`` on a plan's ``_plan_arrays`` (built once for a plan looked up many times)."""
+    pts, speeds, cum, times = plan
     s_plan = float(np.interp(t, times, cum))  # [m] where the plan wants the robot now
     s_ahead = float(np.interp(t + lookahead_s, times, cum))
     lo = max(s_plan - window_m, float(np.interp(t - window_s, times, cum)))
@@ -112,9 +125,10 @@ def track_plan(t0_s: float, dt_s: float, xy: Sequence[Sequence[float]], v: Seque
         x, y, theta, speed_mps: the robot's pose [m, m, rad] and speed [m/s] at ``t0_s``.
     """
     out = np.empty((ticks // every, 2))
+    plan = _plan_arrays(t0_s, dt_s, xy, v)
     for k in range(1, ticks + 1):
         t = t0_s + (k - 1) * tick_s
-        target, cap = follow_plan(t0_s, dt_s, xy, v, t, x, y, max_speed_mps)
+        target, cap = _follow(plan, t, x, y, max_speed_mps)
         factor, _ = turn_first(target, x, y, theta)
         err = wrap_angle(math.atan2(target[1] - y, target[0] - x) - theta)
         omega = max(-max_turn_rate_radps, min(max_turn_rate_radps, turn_gain_per_s * err))
